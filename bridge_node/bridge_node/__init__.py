@@ -1,0 +1,1 @@
+"""The bridge: deck dynamics, the lockstep barrier and the /bridge node."""

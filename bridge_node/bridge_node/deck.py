@@ -1,0 +1,144 @@
+"""The deck: one lateral mode of a footbridge as a mass-spring-damper.
+
+Pure physics, no ROS. Units are SI throughout this module:
+displacement in m, velocity in m/s, force in N, time in s.
+
+    M y'' + B y' + K y = F(t)
+
+``F`` is the summed lateral force of the pedestrians' feet on the deck.  In a
+coupling step ``[t_k, t_k + h)`` the co-simulation holds ``F`` constant (the
+mean force of each foot over the interval, impulses included as
+impulse / h), so the step is advanced *exactly* by the zero-order-hold
+discretisation
+
+    [y, v]_{k+1} = Phi [y, v]_k + Gamma F_k,
+    Phi = expm(A h),  Gamma = int_0^h expm(A s) ds b,
+
+computed once from the matrix exponential of the augmented system.  The
+momentum the deck receives over the step is exactly ``F_k h``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+# London Millennium Bridge, first lateral mode of the south span (Dallard et
+# al. 2001, as used by Strogatz et al. 2005 and Joshi & Srinivasan).
+MILLENNIUM_MODAL_MASS = 1.13e5  # kg
+MILLENNIUM_MODAL_DAMPING = 1.1e4  # N s / m
+MILLENNIUM_MODAL_STIFFNESS = 4.73e6  # N / m
+
+
+@dataclass(frozen=True)
+class DeckParameters:
+    """Modal mass, damping and stiffness of the deck (SI)."""
+
+    mass: float = MILLENNIUM_MODAL_MASS
+    damping: float = MILLENNIUM_MODAL_DAMPING
+    stiffness: float = MILLENNIUM_MODAL_STIFFNESS
+
+    def __post_init__(self):
+        for name in ('mass', 'damping', 'stiffness'):
+            value = getattr(self, name)
+            if not math.isfinite(value):
+                raise ValueError(f'deck {name} must be finite, got {value!r}')
+        if self.mass <= 0.0:
+            raise ValueError(f'deck mass must be > 0 kg, got {self.mass!r}')
+        if self.damping < 0.0:
+            raise ValueError(f'deck damping must be >= 0 N s/m, got {self.damping!r}')
+        if self.stiffness < 0.0:
+            raise ValueError(f'deck stiffness must be >= 0 N/m, got {self.stiffness!r}')
+
+    @classmethod
+    def scaled(cls, mass: float, damping: float, stiffness: float,
+               damping_scale: float = 1.0, stiffness_scale: float = 1.0) -> 'DeckParameters':
+        """Deck with damping and stiffness multiplied ("0.4x damping")."""
+        return cls(mass, damping * damping_scale, stiffness * stiffness_scale)
+
+    @property
+    def natural_frequency(self) -> float:
+        """Undamped natural angular frequency, rad/s."""
+        return math.sqrt(self.stiffness / self.mass)
+
+    @property
+    def damping_ratio(self) -> float:
+        """Fraction of critical damping (0 for an undamped deck)."""
+        if self.stiffness == 0.0:
+            return math.inf if self.damping > 0.0 else 0.0
+        return self.damping / (2.0 * math.sqrt(self.stiffness * self.mass))
+
+
+@dataclass(frozen=True)
+class DeckState:
+    """Lateral displacement (m), velocity (m/s) and acceleration (m/s^2)."""
+
+    position: float
+    velocity: float
+    acceleration: float = 0.0
+
+
+class DeckIntegrator:
+    """Exact zero-order-hold stepping of the deck over a fixed step ``h``."""
+
+    def __init__(self, params: DeckParameters, step: float):
+        if not (math.isfinite(step) and step > 0.0):
+            raise ValueError(f'coupling step must be > 0 s, got {step!r}')
+        self.params = params
+        self.step_size = step
+        m, b, k = params.mass, params.damping, params.stiffness
+        augmented = np.zeros((3, 3))
+        augmented[0, 1] = 1.0
+        augmented[1, 0] = -k / m
+        augmented[1, 1] = -b / m
+        augmented[1, 2] = 1.0 / m
+        exp = scipy.linalg.expm(augmented * step)
+        self.phi = exp[:2, :2].copy()
+        self.gamma = exp[:2, 2].copy()
+
+    def advance(self, position: float, velocity: float, force: float) -> tuple[float, float]:
+        """State at ``t + h`` from the state at ``t`` under constant ``force``."""
+        phi, gamma = self.phi, self.gamma
+        return (phi[0, 0] * position + phi[0, 1] * velocity + gamma[0] * force,
+                phi[1, 0] * position + phi[1, 1] * velocity + gamma[1] * force)
+
+    def acceleration(self, position: float, velocity: float, force: float) -> float:
+        """Deck acceleration from the equation of motion."""
+        p = self.params
+        return (force - p.damping * velocity - p.stiffness * position) / p.mass
+
+
+def free_decay(params: DeckParameters, y0: float, v0: float, t: np.ndarray) -> np.ndarray:
+    """Analytic displacement of the unforced deck (any damping regime).
+
+    Used as the reference the exact discretisation is tested against; it is
+    written from the closed-form solution, not from the matrix exponential.
+    """
+    t = np.asarray(t, dtype=float)
+    m, b, k = params.mass, params.damping, params.stiffness
+    sigma = b / (2.0 * m)
+    w0sq = k / m
+    disc = w0sq - sigma * sigma
+    decay = np.exp(-sigma * t)
+    if disc > 0.0:
+        wd = math.sqrt(disc)
+        return decay * (y0 * np.cos(wd * t) + (v0 + sigma * y0) / wd * np.sin(wd * t))
+    if disc < 0.0:
+        s = math.sqrt(-disc)
+        return decay * (y0 * np.cosh(s * t) + (v0 + sigma * y0) / s * np.sinh(s * t))
+    return decay * (y0 + (v0 + sigma * y0) * t)
+
+
+def amplitude_and_phase(position, velocity, natural_frequency):
+    """Amplitude ``A`` and phase ``Psi`` with ``y = A sin Psi``, ``y' = A w cos Psi``.
+
+    Works element-wise on arrays.  This is how Strogatz et al. (2005) define
+    the deck's amplitude and phase, and the envelope the report plots.
+    """
+    w = natural_frequency
+    amplitude = np.hypot(position, np.divide(velocity, w))
+    phase = np.arctan2(np.multiply(w, position), velocity)
+    return amplitude, phase

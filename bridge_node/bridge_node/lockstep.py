@@ -1,0 +1,137 @@
+"""The lockstep barrier: who must answer for each coupling step.
+
+Pure bookkeeping, no ROS, so it is tested directly.  The bridge holds the
+roster of expected walkers (name, join time, leave time).  A walker is
+*active* in step ``k`` if ``join <= t_k < leave`` and it has not been lost.
+Step ``k`` completes when every active walker has answered for ``t_k``.
+
+Forces are stored by roster slot and summed over the whole roster array in
+roster order, so the total does not depend on the order replies arrive in,
+nor on how walkers are spread over processes: that is what makes a run
+reproducible whatever the process layout.  State is held in numpy arrays
+because a host answers for hundreds of walkers in one message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class StepOutcome:
+    """Who joined or left when a step started."""
+
+    joined: list[str] = field(default_factory=list)
+    left: list[str] = field(default_factory=list)
+
+
+class Roster:
+    """Expected walkers and the replies received for the current step."""
+
+    def __init__(self, names, join_times_ns, leave_times_ns):
+        names = list(names)
+        if len(set(names)) != len(names):
+            raise ValueError('walker names in the roster must be unique')
+        if not (len(names) == len(join_times_ns) == len(leave_times_ns)):
+            raise ValueError('roster names, join times and leave times differ in length')
+        n = len(names)
+        self.names = names
+        self.index = {name: i for i, name in enumerate(names)}
+        self.join_ns = np.asarray(join_times_ns, dtype=np.int64).reshape(n)
+        self.leave_ns = np.asarray(leave_times_ns, dtype=np.int64).reshape(n)
+        self.lost = np.zeros(n, dtype=bool)
+        self.active = np.zeros(n, dtype=bool)
+        self.continuous = np.zeros(n)
+        self.impulsive = np.zeros(n)
+        self.answered_step = np.full(n, -1, dtype=np.int64)
+        self.step = -1
+        self.step_ns = 0
+        self.pending = 0
+        self._slots_cache: dict[str, tuple[list[str], np.ndarray]] = {}
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def begin_step(self, step: int, t_ns: int) -> StepOutcome:
+        """Start step ``step`` at time ``t_ns``: update who is active."""
+        now = (~self.lost) & (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
+        out = StepOutcome(
+            joined=[self.names[i] for i in np.flatnonzero(now & ~self.active)],
+            left=[self.names[i] for i in np.flatnonzero(self.active & ~now)])
+        self.active = now
+        self.continuous[:] = 0.0
+        self.impulsive[:] = 0.0
+        self.step, self.step_ns = step, int(t_ns)
+        self.pending = int(np.count_nonzero(now))
+        return out
+
+    def slots(self, names, cache_key: str | None = None) -> np.ndarray:
+        """Roster slots of ``names`` (-1 for names not in the roster).
+
+        A host sends the same name list every step; with ``cache_key`` the
+        lookup is done once per host.
+        """
+        if cache_key is not None:
+            cached = self._slots_cache.get(cache_key)
+            if cached is not None and cached[0] == names:
+                return cached[1]
+        idx = np.fromiter((self.index.get(n, -1) for n in names), dtype=np.int64,
+                          count=len(names))
+        if cache_key is not None:
+            self._slots_cache[cache_key] = (list(names), idx)
+        return idx
+
+    def answer(self, slots: np.ndarray, t_ns: int, continuous, impulsive) -> int:
+        """Record replies for roster ``slots``; returns how many were new and expected."""
+        if t_ns != self.step_ns or len(slots) == 0:
+            return 0
+        continuous = np.asarray(continuous, dtype=float)
+        impulsive = np.asarray(impulsive, dtype=float)
+        known = slots >= 0
+        s = slots[known]
+        ok = self.active[s] & (self.answered_step[s] != self.step)
+        take = s[ok]
+        self.answered_step[take] = self.step
+        self.continuous[take] = continuous[known][ok]
+        self.impulsive[take] = impulsive[known][ok]
+        self.pending -= int(take.size)
+        return int(take.size)
+
+    @property
+    def complete(self) -> bool:
+        return self.pending == 0
+
+    def missing(self) -> list[str]:
+        """Active walkers that have not answered the current step."""
+        return [self.names[i] for i in
+                np.flatnonzero(self.active & (self.answered_step != self.step))]
+
+    def declare_lost(self, names) -> None:
+        """Drop walkers that stopped answering; the step goes on without them."""
+        for name in names:
+            i = self.index[name]
+            if self.active[i] and self.answered_step[i] != self.step:
+                self.pending -= 1
+            self.lost[i] = True
+            self.active[i] = False
+            self.continuous[i] = 0.0
+            self.impulsive[i] = 0.0
+
+    def forces(self) -> tuple[float, float]:
+        """(continuous, continuous + impulsive) force of the step, N.
+
+        Summed over the full roster array in roster order (inactive slots are
+        zero), so the result is the same whichever process sent which reply.
+        """
+        cont = float(np.sum(self.continuous))
+        return cont, float(np.sum(self.continuous + self.impulsive))
+
+    @property
+    def active_count(self) -> int:
+        return int(np.count_nonzero(self.active))
+
+    @property
+    def lost_names(self) -> list[str]:
+        return [self.names[i] for i in np.flatnonzero(self.lost)]

@@ -1,0 +1,19 @@
+"""Walker models, by the name the ``model`` parameter uses."""
+
+from .base import COMMON_PARAMETERS, CrowdModel, CrowdReply, DeckSample, WalkerParameter
+from .oscillator import OscillatorCrowd
+
+MODELS: dict[str, type[CrowdModel]] = {OscillatorCrowd.name: OscillatorCrowd}
+
+
+def model_class(name: str) -> type[CrowdModel]:
+    """The model called ``name``, or a ValueError that lists the known ones."""
+    try:
+        return MODELS[name]
+    except KeyError:
+        known = ', '.join(sorted(MODELS))
+        raise ValueError(f'unknown walker model {name!r}; known models: {known}') from None
+
+
+__all__ = ['COMMON_PARAMETERS', 'CrowdModel', 'CrowdReply', 'DeckSample', 'MODELS',
+           'OscillatorCrowd', 'WalkerParameter', 'model_class']

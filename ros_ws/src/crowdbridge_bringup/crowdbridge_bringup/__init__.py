@@ -1,0 +1,1 @@
+"""crowdbridge bringup: the command, the recorder, scenarios and analysis."""

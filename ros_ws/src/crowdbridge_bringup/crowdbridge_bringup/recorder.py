@@ -1,0 +1,189 @@
+"""``crowd_recorder``: record the co-simulation topics to rosbag2 MCAP.
+
+Raw (serialised) subscriptions hand over the CDR bytes as they came off the
+wire; the ``rosbags`` library writes them in the layout rosbag2's MCAP
+storage writes: profile ``ros2``, ``ros2msg`` schemas with the full Jazzy
+message definitions, ``cdr`` encoding, ``offered_qos_profiles`` and
+``topic_type_hash`` (RIHS01) in the channel metadata, a ``rosbag2`` metadata
+record, zstd-compressed chunks, and ``metadata.yaml`` beside the file::
+
+    <dir>/<dir>_0.mcap
+    <dir>/metadata.yaml
+
+Log times are the messages' own ``header.stamp`` (simulation time), so a
+recording does not depend on wall-clock scheduling.  Chunks are flushed to
+disk as they fill; on SIGINT or SIGTERM, or when the bridge announces the
+end of the run, the recorder drains what is still queued and finalises the
+file, so a run stopped half-way is still a valid recording.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import struct
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from bridge_node import protocol
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+from rosbags.interfaces import QosTime
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.typesys import Stores, get_typestore
+
+# rosbag2 writes "infinite" QoS durations this way.
+_INFINITE = QosTime(sec=2147483647, nsec=4294967295)
+
+
+def rosbags_qos(profile) -> Qos:
+    """rclpy QoSProfile -> the rosbags record of it, for offered_qos_profiles."""
+    return Qos(
+        history=QosHistory[profile.history.name],
+        depth=profile.depth,
+        reliability=QosReliability[profile.reliability.name],
+        durability=QosDurability[profile.durability.name],
+        deadline=_INFINITE, lifespan=_INFINITE,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_INFINITE,
+        avoid_ros_namespace_conventions=False)
+
+
+def header_stamp_ns(cdr: bytes) -> int:
+    """``header.stamp`` of a serialised message that starts with std_msgs/Header."""
+    little = cdr[1] & 1
+    sec, nanosec = struct.unpack_from('<iI' if little else '>iI', cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def bag_file(directory: Path) -> Path:
+    """The MCAP file of a run directory, as rosbag2 names it."""
+    return directory / f'{directory.name}_0.mcap'
+
+
+class RecorderError(RuntimeError):
+    """The output cannot be written."""
+
+
+def check_output(directory: Path) -> None:
+    """Refuse an existing or unwritable output directory, before anything starts."""
+    if directory.exists():
+        raise RecorderError(f'{directory} exists already; not overwriting a recording')
+    parent = directory.resolve().parent
+    probe = parent
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise RecorderError(f'cannot write the recording: {probe} is not writable')
+
+
+class BagWriter:
+    """A rosbag2 MCAP writer for the co-simulation topics (rosbags underneath)."""
+
+    def __init__(self, directory: Path, topics=None):
+        check_output(directory)
+        self.directory = directory
+        self.writer = Writer(directory, version=Writer.VERSION_LATEST,
+                             storage_plugin=StoragePlugin.MCAP)
+        self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self.writer.open()
+        # rosbags names the file <dir>.mcap; rosbag2 names it <dir>_0.mcap.
+        # The file is open, so renaming it keeps the handle valid.
+        storage = self.writer.storage
+        target = bag_file(directory)
+        storage.path.rename(target)
+        storage.path = target
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.connections = {}
+        for topic in topics or [t for t in protocol.TOPICS if t.recorded]:
+            self.connections[topic.name] = self.writer.add_connection(
+                topic.name, topic.type, typestore=typestore,
+                offered_qos_profiles=[rosbags_qos(topic.qos_profile)])
+        self.count = 0
+
+    def write(self, topic: str, cdr: bytes, log_time_ns: int | None = None) -> None:
+        stamp = header_stamp_ns(cdr) if log_time_ns is None else log_time_ns
+        self.writer.write(self.connections[topic], stamp, cdr)
+        self.count += 1
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+class CrowdRecorder(Node):
+    """Subscribes raw to every recorded topic and writes each message as it comes."""
+
+    def __init__(self):
+        super().__init__('crowd_recorder')
+        output = self.declare_parameter('output', '').value
+        self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
+        if not output:
+            raise RecorderError('set the output directory: -p output:=DIR')
+        self.bag = bag = BagWriter(Path(output))
+        self.finished = False
+        self.last_message = time.monotonic()
+        self.subs = []
+        for topic in protocol.TOPICS:
+            if topic.name in bag.connections:
+                self.subs.append(self.create_subscription(
+                    protocol.message_class(topic.type), topic.name, self._writer_for(topic),
+                    topic.qos_profile, raw=True))
+
+    def _writer_for(self, topic):
+        def on_message(cdr: bytes):
+            self.bag.write(topic.name, cdr)
+            self.last_message = time.monotonic()
+            if topic.name == protocol.EVENTS.name:
+                msg = deserialize_message(cdr, DiagnosticArray)
+                if any(s.name == '/bridge' and s.message == protocol.EVENT_FINISHED
+                       for s in msg.status):
+                    self.finished = True
+        return on_message
+
+
+def main(argv=None):
+    """Entry script ``crowd_recorder``: ``crowd_recorder --ros-args -p output:=DIR``."""
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {'requested': False}
+
+    def request_stop(signum, frame):
+        stop['requested'] = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+
+    try:
+        node = CrowdRecorder()
+    except (RecorderError, OSError) as exc:
+        print(f'crowd_recorder: error: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    bag, drain = node.bag, node.drain_seconds
+    executor = rclpy.executors.SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not (stop['requested'] or node.finished):
+            executor.spin_once(timeout_sec=0.1)
+        # Drain what is still queued: stop after `drain` seconds without a message.
+        node.last_message = time.monotonic()
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() - node.last_message < drain and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        bag.close()
+        print(f'crowd_recorder: wrote {bag.count} messages to {bag_file(bag.directory)}',
+              file=sys.stderr)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
