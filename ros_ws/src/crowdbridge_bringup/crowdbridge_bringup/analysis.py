@@ -1,0 +1,108 @@
+"""Analysis of a run: pure functions on arrays, no ROS and no files.
+
+Strogatz et al. (2005) onset of crowd synchrony
+-----------------------------------------------
+Walkers ``theta_i' = Omega_i + C A sin(Psi - theta_i + alpha)`` push a deck
+``M y'' + B y' + K y = G sum sin theta_i``.  For a small deck amplitude
+``A``, a walker with ``|Omega_i - Omega_0| <= C A`` locks to the deck at
+``cos(Psi - theta_i) = (Omega_0 - Omega_i) / (C A)`` (``alpha = pi/2``), and
+its force then has a component ``G sqrt(1 - u^2)`` in phase with the deck
+velocity, ``u = (Omega_i - Omega_0)/(C A)``.  Summed over the locked
+walkers, ``N G C A P(Omega_0) int_{-1}^{1} sqrt(1 - u^2) du
+= N G C A P(Omega_0) pi/2``; unlocked walkers average out.  A sustained
+oscillation needs that to balance the damping force amplitude
+``B Omega_0 A``, which first happens at the critical crowd size
+
+    N_c = 2 B Omega_0 / (pi G C P(Omega_0))
+
+with ``P`` the probability density of the walkers' frequencies; for the
+Gaussian, ``P(Omega_0) = 1 / (sigma sqrt(2 pi))``.  Millennium Bridge values
+(``B = 1.1e4 N s/m``, ``Omega_0 = 6.47 rad/s``) with ``G = 30 N``,
+``C = 16 /(m s)``, ``sigma = 0.63 rad/s`` give ``N_c = 149``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def gaussian_density_at_mean(sigma: float) -> float:
+    """``P(Omega_0)`` of a normal distribution centred on ``Omega_0``."""
+    return 1.0 / (sigma * math.sqrt(2.0 * math.pi))
+
+
+def critical_crowd_size(damping: float, natural_frequency: float, force_amplitude: float,
+                        coupling: float, density: float) -> float:
+    """Strogatz et al.'s ``N_c = 2 B Omega_0 / (pi G C P(Omega_0))``."""
+    if min(force_amplitude, coupling, density) <= 0:
+        raise ValueError('G, C and P(Omega_0) must be > 0')
+    return 2.0 * damping * natural_frequency / (math.pi * force_amplitude * coupling * density)
+
+
+def order_parameter(phases) -> float:
+    """Kuramoto order parameter ``R = |mean exp(i theta)|`` (0: incoherent, 1: in step)."""
+    phases = np.asarray(phases, dtype=float)
+    if phases.size == 0:
+        return float('nan')
+    return float(np.abs(np.mean(np.exp(1j * phases))))
+
+
+def envelope(position, velocity, natural_frequency):
+    """Deck amplitude ``A = sqrt(y^2 + (y'/Omega_0)^2)`` at every sample."""
+    return np.hypot(position, np.asarray(velocity) / natural_frequency)
+
+
+def steady_window(t, fraction: float = 0.25):
+    """Mask of the last ``fraction`` of the run, taken as the steady state."""
+    t = np.asarray(t, dtype=float)
+    if t.size == 0:
+        return np.zeros(0, dtype=bool)
+    start = t[0] + (1.0 - fraction) * (t[-1] - t[0])
+    return t >= start
+
+
+def dominant_frequency(t, y) -> float:
+    """Frequency (Hz) of the largest peak of the Hann-windowed spectrum of ``y``."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.size < 8:
+        return float('nan')
+    dt = float(np.median(np.diff(t)))
+    y = (y - y.mean()) * np.hanning(y.size)
+    n = 1 << int(math.ceil(math.log2(y.size)) + 2)   # zero-pad for a finer grid
+    spectrum = np.abs(np.fft.rfft(y, n))
+    freqs = np.fft.rfftfreq(n, dt)
+    k = int(np.argmax(spectrum[1:]) + 1)
+    if 1 <= k < spectrum.size - 1:   # parabolic interpolation of the peak
+        a, b, c = np.log(spectrum[k - 1:k + 2] + 1e-300)
+        shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) != 0 else 0.0
+        return float((k + shift) * (freqs[1] - freqs[0]))
+    return float(freqs[k])
+
+
+def onset_crowd_size(crowd_sizes, amplitudes, order_parameters, synchronised: float = 0.3,
+                     points: int = 3) -> float:
+    """Onset crowd size measured from a sweep.
+
+    Method: the sizes whose steady-state order parameter reaches
+    ``synchronised`` form the synchronised branch; a straight line through
+    the deck amplitude of the first ``points`` of them is extrapolated to
+    zero amplitude.  Below onset the deck only shows the small response to
+    the walkers' incoherent forcing, so the intercept marks where the
+    synchronised branch is born.  NaN if fewer than two sizes are
+    synchronised.
+    """
+    n = np.asarray(crowd_sizes, dtype=float)
+    a = np.asarray(amplitudes, dtype=float)
+    r = np.asarray(order_parameters, dtype=float)
+    order = np.argsort(n)
+    n, a, r = n[order], a[order], r[order]
+    branch = np.flatnonzero(r >= synchronised)[:points]
+    if branch.size < 2:
+        return float('nan')
+    slope, intercept = np.polyfit(n[branch], a[branch], 1)
+    if slope <= 0:
+        return float('nan')
+    return float(-intercept / slope)

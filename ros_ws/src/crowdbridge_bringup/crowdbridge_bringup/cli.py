@@ -1,0 +1,172 @@
+"""The ``crowdbridge`` command: run, sweep and report co-simulations.
+
+    crowdbridge run    [--scenario FILE] [--pedestrians N] [--per-process K] ...
+    crowdbridge report DIR [--out DIR] [--json]
+    crowdbridge sweep  --pedestrians 50,100,... [--out DIR] ...
+
+Exit codes: 0 success, 2 bad input, 3 a node failed, 4 walkers were lost
+(the run finished without them), 130 interrupted (the recording is valid).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import sys
+from pathlib import Path
+
+from . import scenario as scenario_mod
+from .launcher import EXIT_BAD_INPUT, EXIT_OK, Run
+
+SCENARIOS = Path(__file__).parent / 'scenarios'
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a whole number: {text!r}') from None
+    return value
+
+
+def _float(text):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+
+
+def _add_run_options(p, sweep=False):
+    p.add_argument('--scenario', type=Path, help='ROS 2 parameter YAML (see scenarios/)')
+    if not sweep:
+        p.add_argument('--pedestrians', type=_positive_int, help='crowd size N (walker nodes)')
+    p.add_argument('--per-process', type=_positive_int,
+                   help='walker nodes per host process K (default from the scenario: 1000)')
+    p.add_argument('--duration', type=_float, help='simulated seconds')
+    p.add_argument('--seed', type=_positive_int, help='random seed of the crowd')
+    p.add_argument('--model', help='walker model (oscillator)')
+    p.add_argument('--domain-id', type=_positive_int,
+                   help='ROS_DOMAIN_ID of the run (default: the environment\'s, else 0)')
+    p.add_argument('--discovery-range', choices=['localhost', 'subnet'], default='localhost',
+                   help='DDS discovery: localhost (default) or the subnet, for walkers on '
+                        'other machines')
+    p.add_argument('--no-progress', action='store_true', help='no progress bar')
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog='crowdbridge', description='Co-simulate a swaying footbridge and its walkers.')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    run = sub.add_parser('run', help='one co-simulation run, recorded to MCAP')
+    _add_run_options(run)
+    run.add_argument('--record', type=Path,
+                     help='recording directory (default runs/run_<date>_<time>)')
+    run.add_argument('--bridge-only', action='store_true',
+                     help='no walkers: the deck alone (free decay from initial_displacement)')
+
+    rep = sub.add_parser('report', help='summarise and plot a recording')
+    rep.add_argument('directory', type=Path)
+    rep.add_argument('--out', type=Path, help='where to write report.png and summary.json '
+                                              '(default: the recording directory)')
+    rep.add_argument('--json', action='store_true', help='print the summary as one JSON object')
+
+    sw = sub.add_parser('sweep', help='one run per crowd size; amplitude vs N')
+    sw.add_argument('--pedestrians', required=True,
+                    help='comma-separated crowd sizes, e.g. 50,100,150,200')
+    _add_run_options(sw, sweep=True)
+    sw.add_argument('--out', type=Path, help='sweep directory (default runs/sweep_<date>_<time>)')
+    return parser
+
+
+def _stamp():
+    return datetime.datetime.now().strftime('%Y%m%d_%H%M%S')
+
+
+def load_scenario(args, pedestrians=None):
+    base = (scenario_mod.load(args.scenario) if args.scenario
+            else scenario_mod.load(SCENARIOS / 'default.yaml'))
+    return base.with_overrides(
+        pedestrians=pedestrians, per_process=args.per_process, duration=args.duration,
+        seed=args.seed, model=args.model)
+
+
+def _domain_id(args):
+    if args.domain_id is not None:
+        if not 0 <= args.domain_id <= 101:
+            raise scenario_mod.ScenarioError(f'--domain-id must be 0..101, got {args.domain_id}')
+        return args.domain_id
+    return int(os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+
+
+def cmd_run(args) -> int:
+    if args.bridge_only:
+        s = load_scenario(args, pedestrians=args.pedestrians or 1)
+    else:
+        s = load_scenario(args, pedestrians=args.pedestrians)
+    record = args.record or Path('runs') / f'run_{_stamp()}'
+    result = Run(s, record, domain_id=_domain_id(args), discovery_range=args.discovery_range,
+                 bridge_only=args.bridge_only, progress=not args.no_progress).execute()
+    for m in result.messages:
+        print(f'crowdbridge: {m}', file=sys.stderr)
+    if result.exit_code == EXIT_BAD_INPUT:
+        return result.exit_code
+    sm = result.summary
+    if sm:
+        lost = sm.get('walkers_lost') or []
+        print(f"run: {sm['steps']} steps, {sm['simulated_seconds']:.2f} sim s in "
+              f"{sm['wall_seconds']:.2f} s ({sm.get('real_time_factor') or 0:.1f}x real time), "
+              f"{sm['walkers']} walkers, {len(lost)} lost, deck peak {sm['deck_peak_m'] * 1e3:.2f} mm")
+        if lost:
+            print(f"walkers lost: {', '.join(lost[:20])}{' ...' if len(lost) > 20 else ''}")
+    if result.record_dir is not None:
+        print(f'recording: {result.record_dir}')
+        print(f'           crowdbridge report {result.record_dir}')
+    return result.exit_code
+
+
+def cmd_report(args) -> int:
+    from .report import load_run, plot, summarize
+    run = load_run(args.directory)
+    summary = summarize(run)
+    out = args.out or args.directory
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    png = plot(run, out / 'report.png', title=f'{args.directory.name}: {run.walkers} walkers')
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for k, v in summary.items():
+            if k != 'lost':
+                print(f'{k:>26}: {v:.6g}' if isinstance(v, float) else f'{k:>26}: {v}')
+        print(f'{"plot":>26}: {png}')
+    return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import parse_sizes, sweep
+    sizes = parse_sizes(args.pedestrians)
+    scenarios = [load_scenario(args, pedestrians=n) for n in sizes]
+    out = args.out or Path('runs') / f'sweep_{_stamp()}'
+    return sweep(scenarios, out, domain_id=_domain_id(args),
+                 discovery_range=args.discovery_range, progress=not args.no_progress)
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from .report import ReportError
+    try:
+        return {'run': cmd_run, 'report': cmd_report, 'sweep': cmd_sweep}[args.command](args)
+    except (scenario_mod.ScenarioError, ReportError, ValueError) as exc:
+        print(f'crowdbridge {args.command}: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())
+

@@ -1,0 +1,257 @@
+"""Start, watch and stop the processes of one co-simulation run.
+
+    crowdbridge run ──► crowd_recorder   (1 process, MCAP writer)
+                    ├─► pedestrian_node  (ceil(N/K) host processes)
+                    └─► bridge_node      (1 process, lockstep master)
+
+All of a run's processes share one process group, ended as a whole at the
+end, on error and on Ctrl-C, so nothing outlives the run.  The recorder
+starts first and the bridge waits (on DDS matching, not the graph cache)
+until every host and the recorder are connected before step 0.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bridge_node import protocol
+
+from .recorder import RecorderError, check_output
+from .scenario import Scenario, dump_params, resolve
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+EXIT_NODE_FAILED = 3
+EXIT_WALKERS_LOST = 4
+EXIT_INTERRUPTED = 130
+
+
+@dataclass
+class RunResult:
+    """How a run ended."""
+
+    exit_code: int
+    record_dir: Path | None
+    summary: dict = field(default_factory=dict)
+    messages: list[str] = field(default_factory=list)
+
+
+def ros_environment(domain_id: int | None, discovery_range: str = 'localhost') -> dict:
+    """The environment of a run's processes: its own domain, localhost discovery by default."""
+    env = dict(os.environ)
+    if domain_id is not None:
+        env['ROS_DOMAIN_ID'] = str(domain_id)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = discovery_range.upper()
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def _entry(name: str) -> list[str]:
+    """Command line of an entry script, next to this interpreter if installed there."""
+    exe = Path(sys.executable).with_name(name)
+    return [str(exe)] if exe.exists() else [shutil.which(name) or name]
+
+
+class Run:
+    """One run's processes."""
+
+    def __init__(self, scenario: Scenario, record_dir: Path | None, domain_id=None,
+                 discovery_range='localhost', bridge_only=False, progress=True,
+                 bridge_args=(), log=None):
+        self.scenario = scenario
+        self.record_dir = Path(record_dir) if record_dir is not None else None
+        self.env = ros_environment(domain_id, discovery_range)
+        self.bridge_only = bridge_only
+        self.progress = progress
+        self.bridge_args = list(bridge_args)
+        self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.pgid = None
+        self.summary = {}
+        self.messages: list[str] = []
+
+    def _spawn(self, name, argv, **kw):
+        if self.pgid is None:
+            p = subprocess.Popen(argv, env=self.env, process_group=0,
+                                 stdin=subprocess.DEVNULL, **kw)
+            self.pgid = p.pid
+        else:
+            p = subprocess.Popen(argv, env=self.env, process_group=self.pgid,
+                                 stdin=subprocess.DEVNULL, **kw)
+        self.procs[name] = p
+        return p
+
+    def execute(self) -> RunResult:
+        if self.record_dir is not None:
+            try:
+                check_output(self.record_dir)
+            except RecorderError as exc:
+                return RunResult(EXIT_BAD_INPUT, None, messages=[str(exc)])
+        params = resolve(self.scenario, self.record_dir, bridge_only=self.bridge_only)
+        tmp = Path(tempfile.mkdtemp(prefix='crowdbridge-'))
+        params_file = tmp / 'scenario.yaml'
+        dump_params(params, params_file)
+        interrupted = False
+        old_int = signal.getsignal(signal.SIGINT)
+        old_term = signal.getsignal(signal.SIGTERM)
+        stop = threading.Event()
+
+        def on_signal(signum, frame):
+            stop.set()
+
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
+        try:
+            ros = ['--ros-args', '--params-file', str(params_file)]
+            if self.record_dir is not None:
+                self._spawn('crowd_recorder', _entry('crowd_recorder') + ros)
+            hosts = [k for k in params if k.startswith('/crowd/host_')]
+            for key in hosts:
+                name = key.rsplit('/', 1)[-1]
+                self._spawn(name, _entry('pedestrian_node') + ros + ['-r', f'host:__node:={name}'])
+            bridge = self._spawn('bridge', _entry('bridge_node') + ros + self.bridge_args,
+                                 stdout=subprocess.PIPE, text=True, bufsize=1)
+            interrupted = self._follow_bridge(bridge, stop)
+            self._stop_the_rest()
+        finally:
+            signal.signal(signal.SIGINT, old_int)
+            signal.signal(signal.SIGTERM, old_term)
+            self._end_group()
+        code = self._exit_code(interrupted)
+        if self.record_dir is not None:
+            if self.summary.get('steps', 0) == 0 and self.record_dir.exists():
+                shutil.rmtree(self.record_dir, ignore_errors=True)
+                self.messages.append(f'no step was taken; removed {self.record_dir}')
+            elif self.record_dir.exists():
+                shutil.copy(params_file, self.record_dir / 'scenario.yaml')
+                (self.record_dir / 'run_summary.json').write_text(
+                    json.dumps({**self.summary, 'exit_code': code}, indent=2) + '\n')
+        shutil.rmtree(tmp, ignore_errors=True)
+        return RunResult(code, self.record_dir if self.record_dir and self.record_dir.exists()
+                         else None, self.summary, self.messages)
+
+    def _follow_bridge(self, bridge, stop) -> bool:
+        """Relay the bridge's progress until it exits; True if the user interrupted."""
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+            bar = tqdm(total=self.scenario.duration, unit='sim s', file=sys.stderr,
+                       bar_format='{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]',
+                       mininterval=0.5, dynamic_ncols=True)
+        lines = []
+        reader = threading.Thread(target=lambda: lines.extend(_lines(bridge.stdout, bar, self)),
+                                  daemon=True)
+        reader.start()
+        interrupted = False
+        reported_dead = set()
+        while bridge.poll() is None:
+            if stop.is_set() and not interrupted:
+                interrupted = True
+                self.log('crowdbridge: interrupted; stopping the run and finalising the recording')
+                bridge.send_signal(signal.SIGINT)
+            for name, p in self.procs.items():
+                if name != 'bridge' and p.poll() is not None and name not in reported_dead:
+                    reported_dead.add(name)
+                    if p.returncode != 0:
+                        self.messages.append(f'{name} exited with {_status(p.returncode)}')
+                        self.log(f'crowdbridge: {name} exited with {_status(p.returncode)}; '
+                                 'the bridge will declare its walkers lost')
+            time.sleep(0.05)
+        reader.join(timeout=5)
+        if bar is not None:
+            bar.close()
+        if bridge.returncode != 0:
+            self.messages.append(f'bridge_node exited with {_status(bridge.returncode)}')
+        return interrupted
+
+    def _stop_the_rest(self):
+        """Hosts end on the bridge's `finished` event, the recorder after draining."""
+        deadline = time.monotonic() + 15.0
+        for name, p in self.procs.items():
+            if name in ('bridge', 'crowd_recorder'):
+                continue
+            _wait_or(p, deadline, signal.SIGINT)
+        rec = self.procs.get('crowd_recorder')
+        if rec is not None:
+            _wait_or(rec, time.monotonic() + 30.0, signal.SIGINT)
+            _wait_or(rec, time.monotonic() + 30.0, signal.SIGKILL)
+            if rec.returncode != 0:
+                self.messages.append(f'crowd_recorder exited with {_status(rec.returncode)}')
+
+    def _end_group(self):
+        if self.pgid is None:
+            return
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(self.pgid, sig)
+            except (ProcessLookupError, PermissionError):
+                break
+            time.sleep(0.2)
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+
+    def _exit_code(self, interrupted) -> int:
+        if interrupted:
+            return EXIT_INTERRUPTED
+        bridge = self.procs.get('bridge')
+        rec = self.procs.get('crowd_recorder')
+        if bridge is None or bridge.returncode != 0 or not self.summary:
+            return EXIT_NODE_FAILED
+        if rec is not None and rec.returncode != 0:
+            return EXIT_NODE_FAILED
+        if self.summary.get('walkers_lost'):
+            return EXIT_WALKERS_LOST
+        return EXIT_OK
+
+
+def _lines(stream, bar, run):
+    for line in stream:
+        if line.startswith('PROGRESS '):
+            if bar is not None:
+                bar.n = float(line.split()[1])
+                bar.refresh()
+        elif line.startswith('SUMMARY '):
+            run.summary = json.loads(line[len('SUMMARY '):])
+            if bar is not None:
+                bar.n = run.summary.get('simulated_seconds', bar.n)
+                bar.refresh()
+        else:
+            sys.stderr.write(line)
+        yield line
+
+
+def _wait_or(p, deadline, sig):
+    try:
+        p.wait(timeout=max(0.0, deadline - time.monotonic()))
+    except subprocess.TimeoutExpired:
+        try:
+            p.send_signal(sig)
+        except ProcessLookupError:
+            pass
+
+
+def _status(code: int) -> str:
+    if code < 0:
+        try:
+            return f'signal {signal.Signals(-code).name}'
+        except ValueError:
+            return f'signal {-code}'
+    return f'exit code {code}'
+
+
+__all__ = ['EXIT_BAD_INPUT', 'EXIT_INTERRUPTED', 'EXIT_NODE_FAILED', 'EXIT_OK',
+           'EXIT_WALKERS_LOST', 'Run', 'RunResult', 'protocol', 'ros_environment']

@@ -1,0 +1,339 @@
+"""Scenarios: a ROS 2 parameter YAML describing the deck, the crowd and the run.
+
+A scenario file has up to three sections, each ``ros__parameters``::
+
+    /**:              # the run
+      ros__parameters: {duration: 600.0, seed: 1, coupling_step: 0.01}
+    /bridge:          # the deck (SI), as the /bridge node's parameters
+      ros__parameters: {mass: 1.13e5, damping: 1.1e4, stiffness: 4.73e6, ...}
+    /crowd:           # the crowd
+      ros__parameters:
+        model: oscillator
+        pedestrians: 200
+        per_process: 1000
+        arrival: {initial: 200, batch: 0, interval: 0.0}
+        walkers:      # per-walker parameters: a number, or a distribution
+          lateral_frequency: {distribution: normal, mean: deck, std: 0.63}
+          initial_phase: {distribution: uniform, low: 0.0, high: 6.283185307179586}
+
+Each walker's values are drawn from its own random stream, seeded by
+``(seed, walker index)``: the crowd does not depend on how it is spread over
+processes.  :func:`resolve` turns a scenario into the parameter file every
+node of the run reads (``--params-file``), written into the run directory as
+``scenario.yaml`` so a run can be repeated exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+from bridge_node import protocol
+from bridge_node.deck import DeckParameters
+from pedestrian_node.models import model_class
+
+TWO_PI = 2.0 * math.pi
+
+
+class ScenarioError(ValueError):
+    """A scenario is malformed or out of range; the message says where."""
+
+
+BRIDGE_KEYS = {'mass': float, 'damping': float, 'stiffness': float, 'damping_scale': float,
+               'stiffness_scale': float, 'initial_displacement': float,
+               'initial_velocity': float, 'loss_timeout': float}
+RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float}
+CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers'}
+ARRIVAL_KEYS = {'initial', 'batch', 'interval'}
+
+# Strogatz et al. (2005): Omega_i ~ N(Omega_0, sigma), sigma = 0.63 rad/s.
+DEFAULT_WALKERS = {
+    'lateral_frequency': {'distribution': 'normal', 'mean': 'deck', 'std': 0.63},
+    'initial_phase': {'distribution': 'uniform', 'low': 0.0, 'high': TWO_PI},
+}
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """``initial`` walkers at t = 0, then ``batch`` more every ``interval`` s."""
+
+    initial: int | None = None   # None: everyone at t = 0
+    batch: int = 0
+    interval: float = 0.0
+
+    def join_time(self, index: int) -> float:
+        if self.initial is None or index < self.initial:
+            return 0.0
+        return self.interval * (1 + (index - self.initial) // self.batch)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario."""
+
+    deck: dict = field(default_factory=dict)        # /bridge parameters (SI)
+    duration: float = 60.0                           # s
+    seed: int = 0
+    coupling_step: float = 0.01                      # s
+    model: str = 'oscillator'
+    pedestrians: int = 100
+    per_process: int = 1000
+    arrival: Arrival = Arrival()
+    walkers: dict = field(default_factory=dict)      # per-walker parameter specs
+    source: str = '<defaults>'
+
+    def deck_parameters(self) -> DeckParameters:
+        d = self.deck
+        return DeckParameters.scaled(
+            d.get('mass', DeckParameters.mass), d.get('damping', DeckParameters.damping),
+            d.get('stiffness', DeckParameters.stiffness),
+            d.get('damping_scale', 1.0), d.get('stiffness_scale', 1.0))
+
+    @property
+    def hosts(self) -> int:
+        return math.ceil(self.pedestrians / self.per_process) if self.pedestrians else 0
+
+    def with_overrides(self, **kw) -> 'Scenario':
+        """The scenario with command-line values in place (None: keep)."""
+        return validate(replace(self, **{k: v for k, v in kw.items() if v is not None}))
+
+
+def _number(value, where, kind=float):
+    if isinstance(value, str):
+        # ROS's parameter parser reads 1.13e5 as a double; YAML 1.1 (PyYAML) as a string.
+        try:
+            value = float(value)
+        except ValueError:
+            raise ScenarioError(f'{where} must be a number, got {value!r}') from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f'{where} must be a number, got {value!r}')
+    if kind is int:
+        if float(value) != int(value):
+            raise ScenarioError(f'{where} must be a whole number, got {value!r}')
+        return int(value)
+    value = float(value)
+    if math.isnan(value):
+        raise ScenarioError(f'{where} must be a number, got {value!r}')
+    return value
+
+
+def _section(doc, key, source):
+    if key not in doc:
+        return {}
+    body = doc[key]
+    if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
+        raise ScenarioError(f'{source}: section {key!r} must hold exactly one key, ros__parameters')
+    params = body['ros__parameters'] or {}
+    if not isinstance(params, dict):
+        raise ScenarioError(f'{source}: {key}.ros__parameters must be a mapping')
+    return params
+
+
+def load(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f'cannot read scenario {path}: {exc.strerror}') from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f'{path} is not valid YAML: {exc}') from None
+    return parse(doc, str(path))
+
+
+def parse(doc, source='<scenario>') -> Scenario:
+    """Validate a scenario given as the parsed YAML document."""
+    if doc is None:
+        doc = {}
+    if not isinstance(doc, dict):
+        raise ScenarioError(f'{source}: a scenario is a mapping of /**, /bridge and /crowd')
+    unknown = set(doc) - {'/**', '/bridge', '/crowd'}
+    if unknown:
+        raise ScenarioError(f'{source}: unknown section(s) {sorted(unknown)}; '
+                            'expected /**, /bridge, /crowd')
+    run = _section(doc, '/**', source)
+    bridge = _section(doc, '/bridge', source)
+    crowd = _section(doc, '/crowd', source)
+    for params, keys, name in ((run, RUN_KEYS, '/**'), (bridge, BRIDGE_KEYS, '/bridge'),
+                               (crowd, CROWD_KEYS, '/crowd')):
+        bad = set(params) - set(keys)
+        if bad:
+            raise ScenarioError(f'{source}: unknown parameter(s) in {name}: {sorted(bad)}; '
+                                f'known: {sorted(keys)}')
+    deck = {k: _number(v, f'{source}: /bridge {k}') for k, v in bridge.items()}
+    kw = {k: _number(v, f'{source}: /** {k}', RUN_KEYS[k]) for k, v in run.items()}
+    if 'model' in crowd:
+        if not isinstance(crowd['model'], str):
+            raise ScenarioError(f'{source}: /crowd model must be a name')
+        kw['model'] = crowd['model']
+    for k in ('pedestrians', 'per_process'):
+        if k in crowd:
+            kw[k] = _number(crowd[k], f'{source}: /crowd {k}', int)
+    arrival = crowd.get('arrival') or {}
+    if not isinstance(arrival, dict) or set(arrival) - ARRIVAL_KEYS:
+        raise ScenarioError(f'{source}: /crowd arrival takes {sorted(ARRIVAL_KEYS)}')
+    if arrival:
+        kw['arrival'] = Arrival(
+            initial=_number(arrival.get('initial', 0), f'{source}: arrival.initial', int),
+            batch=_number(arrival.get('batch', 1), f'{source}: arrival.batch', int),
+            interval=_number(arrival.get('interval', 0.0), f'{source}: arrival.interval'))
+    walkers = crowd.get('walkers') or {}
+    if not isinstance(walkers, dict):
+        raise ScenarioError(f'{source}: /crowd walkers must map parameter names to values')
+    kw['walkers'] = walkers
+    return validate(Scenario(deck=deck, source=source, **kw))
+
+
+def validate(s: Scenario) -> Scenario:
+    """Check ranges; raise ScenarioError with the first problem found."""
+    try:
+        s.deck_parameters()
+    except ValueError as exc:
+        raise ScenarioError(f'{s.source}: {exc}') from None
+    for k in ('damping_scale', 'stiffness_scale'):
+        if s.deck.get(k, 1.0) < 0:
+            raise ScenarioError(f'{s.source}: /bridge {k} must be >= 0, got {s.deck[k]!r}')
+    if s.deck.get('loss_timeout', 10.0) <= 0:
+        raise ScenarioError(f'{s.source}: /bridge loss_timeout must be > 0 s')
+    if not (math.isfinite(s.duration) and s.duration > 0):
+        raise ScenarioError(f'duration must be > 0 s, got {s.duration!r}')
+    if not (math.isfinite(s.coupling_step) and s.coupling_step >= 1e-6):
+        raise ScenarioError(f'coupling_step must be >= 1e-6 s, got {s.coupling_step!r}')
+    if s.seed < 0:
+        raise ScenarioError(f'seed must be >= 0, got {s.seed!r}')
+    if s.pedestrians <= 0:
+        raise ScenarioError(f'the crowd needs at least one pedestrian, got {s.pedestrians!r} '
+                            '(for a run without walkers use --bridge-only)')
+    if s.pedestrians > 9999:
+        raise ScenarioError(f'at most 9999 pedestrians, got {s.pedestrians!r}')
+    if s.per_process <= 0:
+        raise ScenarioError(f'per_process must be >= 1 walker per host, got {s.per_process!r}')
+    try:
+        cls = model_class(s.model)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
+    a = s.arrival
+    if a.initial is not None:
+        if a.initial < 0 or a.batch < 1 or not (a.interval >= 0 and math.isfinite(a.interval)):
+            raise ScenarioError('arrival needs initial >= 0, batch >= 1 and interval >= 0 s')
+    known = {p.name for p in cls.all_parameters()} - {'seed'}
+    bad = set(s.walkers) - known
+    if bad:
+        raise ScenarioError(f'{s.source}: unknown walker parameter(s) {sorted(bad)} for model '
+                            f'{s.model!r}; known: {sorted(known)}')
+    for name, spec in s.walkers.items():
+        _check_distribution(name, spec, s.source)
+        if not isinstance(spec, dict) and spec != 'deck':
+            s.walkers[name] = _number(spec, f'{s.source}: walkers.{name}')
+    return s
+
+
+def _check_distribution(name, spec, source):
+    where = f'{source}: walkers.{name}'
+    if isinstance(spec, dict):
+        kind = spec.get('distribution')
+        need = {'normal': {'mean', 'std'}, 'uniform': {'low', 'high'}}.get(kind)
+        if need is None:
+            raise ScenarioError(f'{where}: distribution must be normal or uniform, got {kind!r}')
+        if set(spec) != need | {'distribution'}:
+            raise ScenarioError(f'{where}: a {kind} distribution takes {sorted(need)}')
+        for k in need:
+            if not (k == 'mean' and spec[k] == 'deck'):
+                spec[k] = _number(spec[k], f'{where}.{k}')
+        if kind == 'normal' and spec['std'] < 0:
+            raise ScenarioError(f'{where}: std must be >= 0')
+        if kind == 'uniform' and spec['high'] < spec['low']:
+            raise ScenarioError(f'{where}: high must be >= low')
+    elif spec != 'deck':
+        _number(spec, where)
+
+
+# -- the crowd -------------------------------------------------------------
+def sample_crowd(s: Scenario) -> list[dict]:
+    """Every walker's parameter values, each drawn from its own seeded stream."""
+    cls = model_class(s.model)
+    w0 = s.deck_parameters().natural_frequency
+    specs = {**DEFAULT_WALKERS, **s.walkers}
+    walkers = []
+    for i in range(s.pedestrians):
+        rng = np.random.default_rng([s.seed, i])
+        values = {'seed': float(rng.integers(0, 2 ** 31))}
+        name = protocol.walker_name(i)
+        for p in cls.all_parameters():
+            if p.name == 'seed':
+                continue
+            spec = specs.get(p.name, p.default)
+            if p.name == 'join_time' and p.name not in s.walkers:
+                spec = s.arrival.join_time(i)
+            value = _draw(spec, rng, w0)
+            if value is None:
+                raise ScenarioError(f'walker {name}: no value for {p.name} ({p.unit})')
+            if p.name == 'leave_time' and math.isinf(value):
+                values[p.name] = value
+                continue
+            try:
+                values[p.name] = p.check(value, f'walker {name}')
+            except ValueError as exc:
+                raise ScenarioError(f'{exc} (drawn from walkers.{p.name} = {spec!r})') from None
+        walkers.append({'name': name, **values})
+    return walkers
+
+
+def _draw(spec, rng, w0):
+    if spec is None:
+        return None
+    if spec == 'deck':
+        return w0
+    if isinstance(spec, dict):
+        mean = w0 if spec.get('mean') == 'deck' else spec.get('mean')
+        if spec['distribution'] == 'normal':
+            return float(mean + spec['std'] * rng.standard_normal())
+        return float(rng.uniform(spec['low'], spec['high']))
+    return float(spec)
+
+
+def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> dict:
+    """The parameter file of a run: one section per node, every value explicit."""
+    deck = s.deck_parameters()
+    walkers = [] if bridge_only else sample_crowd(s)
+    hosts = [] if bridge_only else [walkers[i:i + s.per_process]
+                                    for i in range(0, len(walkers), s.per_process)]
+    recording = record_dir is not None
+    bridge = {k: float(v) for k, v in s.deck.items()}
+    bridge.update({
+        'coupling_step': s.coupling_step, 'duration': s.duration,
+        'roster': [w['name'] for w in walkers],
+        'join_times': [w['join_time'] for w in walkers],
+        'leave_times': [-1.0 if math.isinf(w['leave_time']) else w['leave_time']
+                        for w in walkers],
+        'expected_hosts': len(hosts), 'expect_recorder': recording,
+    })
+    if not walkers:  # ROS cannot type an empty list: leave the arrays out
+        for k in ('roster', 'join_times', 'leave_times'):
+            del bridge[k]
+    params = {'/bridge': {'ros__parameters': bridge}}
+    for h, group in enumerate(hosts):
+        params[f'/crowd/{protocol.host_name(h)}'] = {'ros__parameters': {
+            'walkers': [w['name'] for w in group], 'model': s.model,
+            'coupling_step': s.coupling_step,
+            'deck_natural_frequency': deck.natural_frequency,
+            'expected_force_subscribers': 2 if recording else 1,
+        }}
+    for w in walkers:
+        values = {k: v for k, v in w.items() if k != 'name'}
+        if math.isinf(values['leave_time']):
+            values['leave_time'] = -1.0
+        params[f'/crowd/{w["name"]}'] = {'ros__parameters': values}
+    if recording:
+        params['/crowd_recorder'] = {'ros__parameters': {'output': str(record_dir)}}
+    return params
+
+
+def dump_params(params: dict, path: Path) -> None:
+    """Write a ROS 2 parameter file (floats round-trip exactly through repr)."""
+    path.write_text(yaml.safe_dump(params, sort_keys=False, default_flow_style=None, width=120))
