@@ -55,7 +55,7 @@ class DeckParameters:
 
     @classmethod
     def scaled(cls, mass: float, damping: float, stiffness: float,
-               damping_scale: float = 1.0, stiffness_scale: float = 1.0) -> 'DeckParameters':
+               damping_scale: float = 1.0, stiffness_scale: float = 1.0) -> DeckParameters:
         """Deck with damping and stiffness multiplied ("0.4x damping")."""
         return cls(mass, damping * damping_scale, stiffness * stiffness_scale)
 
@@ -126,9 +126,11 @@ def free_decay(params: DeckParameters, y0: float, v0: float, t: np.ndarray) -> n
     if disc > 0.0:
         wd = math.sqrt(disc)
         return decay * (y0 * np.cos(wd * t) + (v0 + sigma * y0) / wd * np.sin(wd * t))
-    if disc < 0.0:
+    if disc < 0.0:  # overdamped: two real, negative roots
         s = math.sqrt(-disc)
-        return decay * (y0 * np.cosh(s * t) + (v0 + sigma * y0) / s * np.sinh(s * t))
+        r1, r2 = -sigma + s, -sigma - s
+        c1 = (v0 - r2 * y0) / (r1 - r2)
+        return c1 * np.exp(r1 * t) + (y0 - c1) * np.exp(r2 * t)
     return decay * (y0 + (v0 + sigma * y0) * t)
 
 

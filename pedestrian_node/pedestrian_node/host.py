@@ -23,7 +23,6 @@ import time
 
 import numpy as np
 import rclpy
-from bridge_node import protocol
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
@@ -32,6 +31,8 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+
+from bridge_node import protocol
 
 from .models import DeckSample, model_class
 
@@ -107,8 +108,8 @@ class HostNode(Node):
                   for spec in self.model_cls.all_parameters()}
         self.join_ns = np.round(values['join_time'] * 1e9).astype(np.int64)
         leave = values['leave_time']
-        self.leave_ns = np.where(np.isinf(leave), 2 ** 62,
-                                 np.round(np.where(np.isinf(leave), 0, leave) * 1e9)).astype(np.int64)
+        finite = np.where(np.isinf(leave), 0.0, leave)
+        self.leave_ns = np.where(np.isinf(leave), 2 ** 62, np.round(finite * 1e9)).astype(np.int64)
         self.model = self.model_cls(values, w0)
 
         self.force_pub = self.create_publisher(JointState, protocol.FOOT_FORCES.name,

@@ -82,17 +82,29 @@ def dominant_frequency(t, y) -> float:
     return float(freqs[k])
 
 
+def synchronised_amplitude(crowd_size, critical_size, coupling, sigma):
+    """Steady deck amplitude just above onset, from the locking balance.
+
+    The locked walkers sample the frequency density over ``Omega_0 +- C A``;
+    expanding the Gaussian there gives ``N = N_c (1 + C^2 A^2 / (8 sigma^2))``,
+    a square-root law ``A = (2 sqrt(2) sigma / C) sqrt(N / N_c - 1)``
+    (0 below onset).
+    """
+    x = np.maximum(np.asarray(crowd_size, dtype=float) / critical_size - 1.0, 0.0)
+    return 2.0 * math.sqrt(2.0) * sigma / coupling * np.sqrt(x)
+
+
 def onset_crowd_size(crowd_sizes, amplitudes, order_parameters, synchronised: float = 0.3,
                      points: int = 3) -> float:
     """Onset crowd size measured from a sweep.
 
     Method: the sizes whose steady-state order parameter reaches
-    ``synchronised`` form the synchronised branch; a straight line through
-    the deck amplitude of the first ``points`` of them is extrapolated to
-    zero amplitude.  Below onset the deck only shows the small response to
-    the walkers' incoherent forcing, so the intercept marks where the
-    synchronised branch is born.  NaN if fewer than two sizes are
-    synchronised.
+    ``synchronised`` form the synchronised branch; the square of the deck
+    amplitude of its first ``points`` sizes is fitted by a straight line in
+    N and extrapolated to zero amplitude (above onset ``A^2`` grows linearly
+    with N, see :func:`synchronised_amplitude`).  Below onset the deck only
+    shows the small response to the walkers' incoherent forcing.  NaN if
+    fewer than two sizes are synchronised.
     """
     n = np.asarray(crowd_sizes, dtype=float)
     a = np.asarray(amplitudes, dtype=float)
@@ -102,7 +114,7 @@ def onset_crowd_size(crowd_sizes, amplitudes, order_parameters, synchronised: fl
     branch = np.flatnonzero(r >= synchronised)[:points]
     if branch.size < 2:
         return float('nan')
-    slope, intercept = np.polyfit(n[branch], a[branch], 1)
+    slope, intercept = np.polyfit(n[branch], a[branch] ** 2, 1)
     if slope <= 0:
         return float('nan')
     return float(-intercept / slope)

@@ -118,7 +118,8 @@ def cmd_run(args) -> int:
         lost = sm.get('walkers_lost') or []
         print(f"run: {sm['steps']} steps, {sm['simulated_seconds']:.2f} sim s in "
               f"{sm['wall_seconds']:.2f} s ({sm.get('real_time_factor') or 0:.1f}x real time), "
-              f"{sm['walkers']} walkers, {len(lost)} lost, deck peak {sm['deck_peak_m'] * 1e3:.2f} mm")
+              f"{sm['walkers']} walkers, {len(lost)} lost, "
+              f"deck peak {sm['deck_peak_m'] * 1e3:.2f} mm")
         if lost:
             print(f"walkers lost: {', '.join(lost[:20])}{' ...' if len(lost) > 20 else ''}")
     if result.record_dir is not None:

@@ -19,31 +19,38 @@ file, so a run stopped half-way is still a valid recording.
 
 from __future__ import annotations
 
-import os
 import signal
 import struct
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import rclpy
-from bridge_node import protocol
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
-from rosbags.interfaces import QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_typestore
+
+from bridge_node import protocol
 
 # rosbag2 writes "infinite" QoS durations this way.
 _INFINITE = QosTime(sec=2147483647, nsec=4294967295)
 
 
 def rosbags_qos(profile) -> Qos:
-    """rclpy QoSProfile -> the rosbags record of it, for offered_qos_profiles."""
+    """Rclpy QoSProfile -> the rosbags record of it, for offered_qos_profiles."""
     return Qos(
         history=QosHistory[profile.history.name],
         depth=profile.depth,
@@ -75,12 +82,16 @@ def check_output(directory: Path) -> None:
     """Refuse an existing or unwritable output directory, before anything starts."""
     if directory.exists():
         raise RecorderError(f'{directory} exists already; not overwriting a recording')
-    parent = directory.resolve().parent
-    probe = parent
+    probe = directory.absolute().parent
     while not probe.exists():
         probe = probe.parent
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise RecorderError(f'cannot write the recording: {probe} is not writable')
+    if not probe.is_dir():
+        raise RecorderError(f'cannot write the recording {directory}: {probe} is not a directory')
+    try:  # the only test that also holds for root and read-only file systems
+        tempfile.TemporaryDirectory(dir=probe).cleanup()
+    except OSError as exc:
+        raise RecorderError(f'cannot write the recording {directory}: {probe}: '
+                            f'{exc.strerror}') from None
 
 
 class BagWriter:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
 from bridge_node import protocol
 from bridge_node.deck import DeckParameters
 from pedestrian_node.models import model_class
@@ -96,7 +97,7 @@ class Scenario:
     def hosts(self) -> int:
         return math.ceil(self.pedestrians / self.per_process) if self.pedestrians else 0
 
-    def with_overrides(self, **kw) -> 'Scenario':
+    def with_overrides(self, **kw) -> Scenario:
         """The scenario with command-line values in place (None: keep)."""
         return validate(replace(self, **{k: v for k, v in kw.items() if v is not None}))
 
@@ -237,15 +238,17 @@ def _check_distribution(name, spec, source):
     where = f'{source}: walkers.{name}'
     if isinstance(spec, dict):
         kind = spec.get('distribution')
-        need = {'normal': {'mean', 'std'}, 'uniform': {'low', 'high'}}.get(kind)
+        need = {'normal': {'mean', 'std'}, 'normal_quantiles': {'mean', 'std'},
+                'uniform': {'low', 'high'}}.get(kind)
         if need is None:
-            raise ScenarioError(f'{where}: distribution must be normal or uniform, got {kind!r}')
+            raise ScenarioError(f'{where}: distribution must be normal, normal_quantiles or '
+                                f'uniform, got {kind!r}')
         if set(spec) != need | {'distribution'}:
             raise ScenarioError(f'{where}: a {kind} distribution takes {sorted(need)}')
         for k in need:
             if not (k == 'mean' and spec[k] == 'deck'):
                 spec[k] = _number(spec[k], f'{where}.{k}')
-        if kind == 'normal' and spec['std'] < 0:
+        if kind.startswith('normal') and spec['std'] < 0:
             raise ScenarioError(f'{where}: std must be >= 0')
         if kind == 'uniform' and spec['high'] < spec['low']:
             raise ScenarioError(f'{where}: high must be >= low')
@@ -259,6 +262,7 @@ def sample_crowd(s: Scenario) -> list[dict]:
     cls = model_class(s.model)
     w0 = s.deck_parameters().natural_frequency
     specs = {**DEFAULT_WALKERS, **s.walkers}
+    stratified = _stratified(specs, s, w0)
     walkers = []
     for i in range(s.pedestrians):
         rng = np.random.default_rng([s.seed, i])
@@ -270,7 +274,7 @@ def sample_crowd(s: Scenario) -> list[dict]:
             spec = specs.get(p.name, p.default)
             if p.name == 'join_time' and p.name not in s.walkers:
                 spec = s.arrival.join_time(i)
-            value = _draw(spec, rng, w0)
+            value = stratified[p.name][i] if p.name in stratified else _draw(spec, rng, w0)
             if value is None:
                 raise ScenarioError(f'walker {name}: no value for {p.name} ({p.unit})')
             if p.name == 'leave_time' and math.isinf(value):
@@ -282,6 +286,25 @@ def sample_crowd(s: Scenario) -> list[dict]:
                 raise ScenarioError(f'{exc} (drawn from walkers.{p.name} = {spec!r})') from None
         walkers.append({'name': name, **values})
     return walkers
+
+
+def _stratified(specs, s, w0):
+    """Values of ``normal_quantiles`` parameters: the N quantiles, in seeded random order.
+
+    Walker ``i`` gets ``mean + std * Phi^-1((j_i + 1/2) / N)`` with ``j`` a
+    seeded permutation: the crowd samples the normal distribution evenly, so
+    a finite crowd does not carry the sample-to-sample scatter of a random
+    draw (its density near the mean scatters by ~15 % at N = 150).
+    """
+    from scipy.special import ndtri
+    out = {}
+    for name, spec in specs.items():
+        if isinstance(spec, dict) and spec.get('distribution') == 'normal_quantiles':
+            n = s.pedestrians
+            mean = w0 if spec['mean'] == 'deck' else spec['mean']
+            order = np.random.default_rng([s.seed, n, 7919]).permutation(n)
+            out[name] = mean + spec['std'] * ndtri((order + 0.5) / n)
+    return out
 
 
 def _draw(spec, rng, w0):

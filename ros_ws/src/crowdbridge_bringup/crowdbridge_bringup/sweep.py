@@ -39,8 +39,9 @@ def analytic_critical_size(s: Scenario) -> float:
     """
     spec = {**DEFAULT_WALKERS, **s.walkers}
     freq = spec['lateral_frequency']
-    if s.model != 'oscillator' or not (isinstance(freq, dict) and freq.get('distribution') ==
-                                       'normal' and freq.get('mean') == 'deck'):
+    gaussian = isinstance(freq, dict) and freq.get('mean') == 'deck' and \
+        freq.get('distribution') in ('normal', 'normal_quantiles')
+    if s.model != 'oscillator' or not gaussian:
         return float('nan')
     g = spec.get('force_amplitude', 30.0)
     c = spec.get('coupling', 16.0)

@@ -1,0 +1,41 @@
+# crowdbridge: `make demo` sets everything up and runs the main job;
+# `make test` runs the linter and the test suite.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+DEMO   ?= runs/demo
+
+.PHONY: install demo test lint bench onset-figure clean
+
+install: $(STAMP)
+
+$(STAMP): requirements.txt bridge_node/setup.py pedestrian_node/setup.py ros_ws/src/crowdbridge_bringup/setup.py
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -r requirements.txt
+	$(BIN)/pip install --quiet --no-deps -e bridge_node -e pedestrian_node -e ros_ws/src/crowdbridge_bringup
+	touch $@
+
+demo: $(STAMP)
+	rm -rf $(DEMO)
+	$(BIN)/crowdbridge run --pedestrians 200 --duration 120 --record $(DEMO)
+	$(BIN)/crowdbridge report $(DEMO)
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+test: lint
+	$(BIN)/pytest -q tests
+
+bench: $(STAMP)
+	$(BIN)/python bench/cosim_scaling.py
+
+onset-figure: $(STAMP)
+	rm -rf runs/onset
+	$(BIN)/crowdbridge sweep --scenario ros_ws/src/crowdbridge_bringup/crowdbridge_bringup/scenarios/onset.yaml \
+	    --pedestrians 100,130,150,160,170,180,200,240 --out runs/onset --no-progress
+	cp runs/onset/sweep.png docs/onset.png
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache .ruff_cache

@@ -1,0 +1,78 @@
+"""The Strogatz phase-oscillator walker against analytic results."""
+
+import math
+
+import numpy as np
+import pytest
+
+from crowdbridge_bringup.analysis import (
+    critical_crowd_size,
+    gaussian_density_at_mean,
+    order_parameter,
+)
+from pedestrian_node.models import DeckSample, OscillatorCrowd, model_class
+
+
+def crowd(omega, theta0, coupling=16.0, g=30.0):
+    n = len(omega)
+    return OscillatorCrowd({'lateral_frequency': np.asarray(omega, float),
+                            'initial_phase': np.asarray(theta0, float),
+                            'force_amplitude': np.full(n, g), 'coupling': np.full(n, coupling),
+                            'phase_lag': np.full(n, math.pi / 2)}, 6.47)
+
+
+def test_a_still_deck_leaves_each_walker_at_its_own_frequency():
+    c = crowd([6.0, 7.0], [0.3, 1.0])
+    h = 0.01
+    still = DeckSample(0.0, 0.0, 0.0, 0.0)
+    theta = np.array([0.3, 1.0])
+    for _ in range(100):
+        reply = c.step(still, h, np.array([True, True]))
+        # mean of G sin(theta0 + Omega t) over the step, analytically
+        exact = 30.0 * (np.cos(theta) - np.cos(theta + np.array([6.0, 7.0]) * h)) \
+            / (np.array([6.0, 7.0]) * h)
+        assert reply.continuous == pytest.approx(exact, rel=1e-7, abs=1e-9)
+        theta = theta + np.array([6.0, 7.0]) * h
+    assert reply.phase == pytest.approx(np.mod(theta, 2 * math.pi), abs=1e-9)
+
+
+def test_inactive_walkers_neither_move_nor_push():
+    c = crowd([6.0, 7.0], [0.3, 1.0])
+    reply = c.step(DeckSample(0, 0.01, 0.0, 0), 0.01, np.array([True, False]))
+    assert reply.continuous[1] == 0.0 and reply.phase[1] == 1.0
+    assert reply.impulsive.tolist() == [0.0, 0.0]
+
+
+def test_a_walker_locks_to_a_deck_swaying_within_its_locking_range():
+    # |Omega - Omega_0| < C A: the phase difference to the deck settles.
+    w0, amplitude = 6.47, 0.01
+    for omega, locks in ((w0 + 0.9 * 16.0 * amplitude, True), (w0 + 1.5 * 16.0 * amplitude, False)):
+        c = crowd([omega], [0.0])
+        h, diffs = 0.01, []
+        for k in range(20000):
+            t = k * h
+            deck = DeckSample(t, amplitude * math.sin(w0 * t), amplitude * w0 * math.cos(w0 * t), 0)
+            reply = c.step(deck, h, np.array([True]))
+            diffs.append(math.remainder(w0 * (t + h) - reply.phase[0], 2 * math.pi))
+        drift = np.ptp(np.unwrap(diffs[-3000:]))
+        assert (drift < 0.05) == locks, (omega, drift)
+
+
+def test_critical_crowd_size_of_the_millennium_bridge():
+    w0 = math.sqrt(4.73e6 / 1.13e5)
+    nc = critical_crowd_size(1.1e4, w0, 30.0, 16.0, gaussian_density_at_mean(0.63))
+    assert nc == pytest.approx(149.06, abs=0.05)
+    # N_c scales with damping and inversely with G, C and the density
+    assert critical_crowd_size(2.2e4, w0, 30.0, 16.0, gaussian_density_at_mean(0.63)) \
+        == pytest.approx(2 * nc)
+
+
+def test_order_parameter():
+    assert order_parameter(np.zeros(10)) == pytest.approx(1.0)
+    assert order_parameter(np.linspace(0, 2 * math.pi, 100, endpoint=False)) < 1e-12
+    assert order_parameter([0.0, math.pi]) < 1e-15
+
+
+def test_unknown_model_is_refused_by_name():
+    with pytest.raises(ValueError, match='known models: oscillator'):
+        model_class('energy_optimal_v0')
