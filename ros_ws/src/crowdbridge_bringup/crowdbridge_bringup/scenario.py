@@ -143,7 +143,10 @@ def load(path: str | Path) -> Scenario:
     try:
         doc = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ScenarioError(f'{path} is not valid YAML: {exc}') from None
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' (line {mark.line + 1}, column {mark.column + 1})' if mark else ''
+        problem = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise ScenarioError(f'{path} is not valid YAML{where}: {problem}') from None
     return parse(doc, str(path))
 
 

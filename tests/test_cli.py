@@ -1,0 +1,90 @@
+"""Command-line behaviour: bad input gets one clear message, exit 2, and no output."""
+
+import json
+
+import pytest
+from conftest import run_crowdbridge, write_scenario
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--pedestrians', '0'], 'at least one pedestrian'),
+    (['--pedestrians', '-5'], 'at least one pedestrian'),
+    (['--per-process', '0'], 'per_process must be >= 1'),
+    (['--model', 'teleporter'], "unknown walker model 'teleporter'; known models: oscillator"),
+    (['--duration', '0'], 'duration must be > 0 s'),
+    (['--duration', '-3'], 'duration must be > 0 s'),
+    (['--domain-id', '300'], '--domain-id must be 0..101'),
+])
+def test_bad_run_options(tmp_path, args, message):
+    out = tmp_path / 'run'
+    r = run_crowdbridge('run', *args, '--record', out, '--no-progress', timeout=60)
+    assert r.returncode == 2
+    assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('text, message', [
+    ('/bridge: {ros__parameters: {mass: -70.0}}', 'deck mass must be > 0 kg'),
+    ('/bridge: {ros__parameters: {mass: 0}}', 'deck mass must be > 0 kg'),
+    ('/bridge: {ros__parameters: {damping: -1.0}}', 'deck damping must be >= 0'),
+    ('/crowd: {ros__parameters: {walkers: {mass: -70.0}}}', 'mass must be > 0 kg'),
+    ('/crowd: {ros__parameters: {walkers: {mass: {distribution: normal, mean: 1, std: 5}}}}',
+     'walker ped_'),
+    ('/crowd: {ros__parameters: {walkers: {heigth: 1.8}}}', "unknown walker parameter(s) ['heigth']"),
+    ('/crowd: {ros__parameters: {pedestrians: 0}}', 'at least one pedestrian'),
+    ('/bridge: {ros__parameters: {stifness: 1.0}}', "unknown parameter(s) in /bridge: ['stifness']"),
+    ('/bridge: [1, 2', 'is not valid YAML'),
+    ('/walkers: {ros__parameters: {}}', 'unknown section'),
+    ('/bridge: {mass: 3}', 'must hold exactly one key, ros__parameters'),
+    ('/**: {ros__parameters: {duration: fast}}', 'duration must be a number'),
+])
+def test_bad_scenarios(tmp_path, text, message):
+    sc = write_scenario(tmp_path / 'bad.yaml', text + '\n')
+    out = tmp_path / 'run'
+    r = run_crowdbridge('run', '--scenario', sc, '--record', out, '--no-progress', timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
+    assert not out.exists()
+
+
+def test_missing_scenario_file(tmp_path):
+    r = run_crowdbridge('run', '--scenario', tmp_path / 'nope.yaml', timeout=60)
+    assert r.returncode == 2 and 'cannot read scenario' in r.stderr
+
+
+def test_unwritable_or_existing_record_dir(tmp_path):
+    blocker = tmp_path / 'a_file'
+    blocker.write_text('x')
+    r = run_crowdbridge('run', '--record', blocker / 'run', '--no-progress', timeout=60)
+    assert r.returncode == 2 and 'is not a directory' in r.stderr
+    existing = tmp_path / 'old_run'
+    existing.mkdir()
+    (existing / 'keep.txt').write_text('mine')
+    r = run_crowdbridge('run', '--record', existing, '--no-progress', timeout=60)
+    assert r.returncode == 2 and 'exists already' in r.stderr
+    assert (existing / 'keep.txt').read_text() == 'mine'
+
+
+def test_report_of_something_that_is_not_a_recording(tmp_path):
+    r = run_crowdbridge('report', tmp_path, timeout=60)
+    assert r.returncode == 2 and 'is not a recording' in r.stderr
+
+
+def test_bad_sweep_sizes(tmp_path):
+    r = run_crowdbridge('sweep', '--pedestrians', '10,zero', '--out', tmp_path / 's', timeout=60)
+    assert r.returncode == 2 and 'comma-separated whole numbers' in r.stderr
+
+
+def test_report_json_has_the_documented_keys(domain, tmp_path):
+    out = tmp_path / 'run'
+    r = run_crowdbridge('run', '--pedestrians', 3, '--duration', 2, '--record', out,
+                        '--no-progress')
+    assert r.returncode == 0, r.stderr
+    r = run_crowdbridge('report', out, '--json', '--out', tmp_path / 'rep')
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    for key in ('pedestrians', 'duration_s', 'deck_amplitude_m', 'deck_peak_m',
+                'dominant_frequency_hz', 'order_parameter', 'walkers_lost'):
+        assert key in summary
+    assert summary['pedestrians'] == 3 and summary['duration_s'] == pytest.approx(2.0)
+    assert (tmp_path / 'rep' / 'report.png').stat().st_size > 10_000

@@ -1,0 +1,55 @@
+"""msgs_doc/ and the code's topic table must not drift apart."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from bridge_node import protocol
+
+DOCS = Path(__file__).parents[1] / 'msgs_doc'
+
+
+def page(topic):
+    return DOCS / (topic.name.strip('/').replace('/', '__') + '.md')
+
+
+def field_exists(msg_class, path):
+    """Walk ``a.b[0].c`` through the message's declared fields."""
+    spec = None
+    for part in path.split('.'):
+        assert msg_class is not None, f'{path}: {spec} has no fields'
+        m = re.fullmatch(r'(\w+)(\[\d*\])?', part)
+        assert m, path
+        fields = msg_class.get_fields_and_field_types()
+        assert m.group(1) in fields, f'{path}: {msg_class.__name__} has no field {m.group(1)}'
+        spec = fields[m.group(1)]
+        if m.group(2):
+            assert spec.startswith('sequence<'), f'{path}: {m.group(1)} is not a sequence'
+            spec = spec[len('sequence<'):-1]
+        nested = '/' in spec and not spec.startswith('sequence<')
+        msg_class = protocol.message_class(spec.replace('/', '/msg/', 1)) if nested else None
+    return True
+
+
+@pytest.mark.parametrize('topic', protocol.TOPICS, ids=lambda t: t.name)
+def test_every_topic_has_a_page_that_matches_the_code(topic):
+    text = page(topic).read_text()
+    assert text.startswith(f'# {topic.name}\n')
+    assert f'| type | `{topic.type}` |' in text
+    qos = topic.qos_profile
+    qos_line = next(line for line in text.splitlines() if line.startswith('| qos |'))
+    assert qos.reliability.name.lower() in qos_line
+    assert qos.history.name.lower() in qos_line
+    assert f'depth {qos.depth}' in qos_line
+    assert ('| recorded | yes' in text) == topic.recorded
+    fields = re.findall(r'^\| `([\w.\[\]]+)` \|', text, flags=re.M)
+    assert fields, 'the page lists no fields'
+    cls = protocol.message_class(topic.type)
+    for f in fields:
+        assert field_exists(cls, f), f
+
+
+def test_no_page_for_a_topic_the_code_does_not_have():
+    documented = {p.name for p in DOCS.glob('*.md')} - {'README.md'}
+    assert documented == {page(t).name for t in protocol.TOPICS}

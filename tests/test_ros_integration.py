@@ -1,0 +1,151 @@
+"""Whole runs over real DDS: physics, determinism, recording, scale and faults."""
+
+import os
+import signal
+import subprocess
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+from conftest import (
+    crowdbridge_cmd,
+    processes_in_domain,
+    run_crowdbridge,
+    wait_for_deck_time,
+    write_scenario,
+)
+
+from bridge_node.deck import DeckParameters, free_decay
+from crowdbridge_bringup import reference, report, scenario
+from crowdbridge_bringup.cli import SCENARIOS
+
+
+def deck_payloads(directory):
+    """Raw CDR of every /bridge/deck message, in time order (read with rosbags)."""
+    from rosbags.highlevel import AnyReader
+    with AnyReader([directory]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/bridge/deck']
+        return [bytes(raw) for _, _, raw in reader.messages(connections=conns)]
+
+
+def test_bridge_alone_follows_the_analytic_free_decay(domain, tmp_path):
+    sc = write_scenario(tmp_path / 'decay.yaml', """
+/**: {ros__parameters: {duration: 20.0}}
+/bridge: {ros__parameters: {initial_displacement: 0.05, damping_scale: 3.0}}
+""")
+    out = tmp_path / 'decay'
+    r = run_crowdbridge('run', '--bridge-only', '--scenario', sc, '--record', out, '--no-progress')
+    assert r.returncode == 0, r.stderr
+    run = report.load_run(out)
+    assert run.t.size == 2000 and run.t[-1] == pytest.approx(19.99)
+    exact = free_decay(DeckParameters.scaled(1.13e5, 1.1e4, 4.73e6, damping_scale=3.0),
+                       0.05, 0.0, run.t)
+    assert np.max(np.abs(run.position - exact)) / 0.05 < 1e-9
+
+
+def test_same_scenario_and_seed_give_byte_identical_deck_whatever_the_process_layout(
+        domain, tmp_path):
+    payloads = {}
+    for k in (1, 3, 6):   # six hosts of one walker, two of three, one of six
+        out = tmp_path / f'k{k}'
+        r = run_crowdbridge('run', '--pedestrians', 6, '--per-process', k, '--duration', 5,
+                            '--seed', 11, '--record', out, '--no-progress')
+        assert r.returncode == 0, r.stderr
+        payloads[k] = deck_payloads(out)
+    assert len(payloads[1]) == 500
+    assert payloads[1] == payloads[3] == payloads[6]
+    # ... and they are the in-process reference loop's states, bit for bit
+    s = scenario.load(SCENARIOS / 'default.yaml').with_overrides(pedestrians=6, duration=5.0,
+                                                                seed=11)
+    states, _ = reference.simulate(s)
+    run = report.load_run(tmp_path / 'k3')
+    assert np.array_equal(states[:, 1], run.position)
+    assert np.array_equal(states[:, 3], run.acceleration)
+
+
+def test_recording_reads_back_with_rosbags_and_mcap_ros2(domain, tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+    out = tmp_path / 'rec'
+    r = run_crowdbridge('run', '--pedestrians', 20, '--per-process', 10, '--duration', 2,
+                        '--record', out, '--no-progress')
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == ['metadata.yaml', 'rec_0.mcap',
+                                                     'run_summary.json', 'scenario.yaml']
+    counts = Counter()
+    with AnyReader([out]) as reader:
+        for conn in reader.connections:
+            assert conn.msgdef.data and conn.digest.startswith('RIHS01_')
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            counts[conn.topic] += 1
+    assert counts['/bridge/deck'] == 200
+    assert counts['/crowd/foot_forces'] == 400          # two hosts, every step
+    with open(out / 'rec_0.mcap', 'rb') as f:
+        rd = make_reader(f, decoder_factories=[DecoderFactory()])
+        decoded = Counter(ch.topic for _, ch, _, _ in rd.iter_decoded_messages())
+        assert decoded == counts
+        assert rd.get_header().profile == 'ros2'
+        summary = rd.get_summary()
+        assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
+        assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
+        assert all('offered_qos_profiles' in c.metadata for c in summary.channels.values())
+        assert {ci.compression for ci in summary.chunk_indexes} == {'zstd'}
+        assert any(m.name == 'rosbag2' for m in rd.iter_metadata())
+
+
+def test_a_thousand_walker_nodes(domain, tmp_path):
+    out = tmp_path / 'big'
+    r = run_crowdbridge('run', '--pedestrians', 1000, '--duration', 1, '--record', out,
+                        '--no-progress', timeout=600)
+    assert r.returncode == 0, r.stderr
+    s = report.summarize(report.load_run(out))
+    assert s['pedestrians'] == 1000 and s['crowd_size_final'] == 1000
+    assert s['steps_recorded'] == 100 and s['walkers_lost'] == 0
+
+
+def test_killed_host_is_reported_lost_and_the_run_finishes(domain, tmp_path):
+    sc = write_scenario(tmp_path / 'loss.yaml', """
+/**: {ros__parameters: {duration: 120.0}}
+/bridge: {ros__parameters: {loss_timeout: 3.0}}
+""")
+    out = tmp_path / 'loss'
+    p = subprocess.Popen(crowdbridge_cmd('run', '--scenario', sc, '--pedestrians', 6,
+                                         '--per-process', 3, '--record', out, '--no-progress'),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_for_deck_time(1.0) >= 1.0
+        victims = [pid for pid in processes_in_domain(domain)
+                   if b'host:__node:=host_001' in open(f'/proc/{pid}/cmdline', 'rb').read()]
+        assert len(victims) == 1
+        os.kill(victims[0], signal.SIGKILL)
+        stdout, stderr = p.communicate(timeout=300)
+    finally:
+        p.kill()
+    assert p.returncode == 4, stderr
+    assert 'walkers lost: ped_0003, ped_0004, ped_0005' in stdout
+    assert 'host_001 exited with signal SIGKILL' in stderr
+    s = report.summarize(report.load_run(out))
+    assert s['walkers_lost'] == 3 and sorted(s['lost']) == ['ped_0003', 'ped_0004', 'ped_0005']
+    assert s['steps_recorded'] == 12000 and s['crowd_size_final'] == 3 and s['finished']
+
+
+def test_interrupted_run_stops_every_process_and_leaves_a_valid_recording(domain, tmp_path):
+    out = tmp_path / 'stop'
+    p = subprocess.Popen(crowdbridge_cmd('run', '--pedestrians', 4, '--per-process', 2,
+                                         '--duration', 100000, '--record', out, '--no-progress'),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert wait_for_deck_time(0.5) >= 0.5
+        p.send_signal(signal.SIGINT)
+        stdout, stderr = p.communicate(timeout=120)
+    finally:
+        p.kill()
+    assert p.returncode == 130, stderr
+    time.sleep(0.5)
+    assert processes_in_domain(domain) == []
+    s = report.summarize(report.load_run(out))
+    assert s['steps_recorded'] >= 50 and s['finished']
+    assert len(deck_payloads(out)) == s['steps_recorded']
