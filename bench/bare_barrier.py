@@ -1,0 +1,99 @@
+"""A bare rclpy lockstep barrier: the baseline the co-simulation is quoted against.
+
+Same message pattern as crowdbridge: the master publishes one
+``JointTrajectory`` per step; each of H host processes answers with one
+``JointState`` carrying N/H names and three float arrays; the master waits
+for all H answers, then steps.  No physics, no bookkeeping.
+
+    python bare_barrier.py master N H STEPS
+    python bare_barrier.py host N H INDEX
+"""
+
+import array
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def master(n, hosts, steps):
+    node = rclpy.create_node('bare_master')
+    pub = node.create_publisher(JointTrajectory, '/bare/deck', QOS)
+    state = {'k': 0, 'got': 0}
+
+    def publish():
+        msg = JointTrajectory()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(state['k'] * 10_000_000,
+                                                                1_000_000_000)
+        msg.joint_names = ['deck_lateral']
+        msg.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
+                                           accelerations=[0.0])]
+        pub.publish(msg)
+
+    def on_reply(msg):
+        state['got'] += 1
+        if state['got'] == hosts:
+            state['got'] = 0
+            state['k'] += 1
+            if state['k'] < steps:
+                publish()
+
+    sub = node.create_subscription(JointState, '/bare/forces', on_reply, QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    t0 = time.monotonic()
+    while pub.get_subscription_count() < hosts or sub.get_publisher_count() < hosts:
+        ex.spin_once(timeout_sec=0.05)
+    discovery = time.monotonic() - t0
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    publish()
+    while state['k'] < steps:
+        ex.spin_once(timeout_sec=1.0)
+    wall = time.monotonic() - t0
+    done = node.create_publisher(JointTrajectory, '/bare/done', QOS)
+    end = time.monotonic() + 2
+    while time.monotonic() < end:
+        done.publish(JointTrajectory())
+        ex.spin_once(timeout_sec=0.1)
+    print(json.dumps({'steps_per_second': steps / wall, 'discovery_seconds': discovery}))
+
+
+def host(n, hosts, index):
+    node = rclpy.create_node(f'bare_host_{index}')
+    k = n // hosts + (1 if index < n % hosts else 0)
+    names = [f'ped_{index}_{i:04d}' for i in range(k)]
+    zeros = array.array('d', bytes(8 * k))
+    pub = node.create_publisher(JointState, '/bare/forces', QOS)
+    state = {'done': False}
+
+    def on_deck(msg):
+        out = JointState()
+        out.header.stamp = msg.header.stamp
+        out.name = names
+        out.position = zeros
+        out.velocity = zeros
+        out.effort = zeros
+        pub.publish(out)
+
+    node.create_subscription(JointTrajectory, '/bare/deck', on_deck, QOS)
+    node.create_subscription(JointTrajectory, '/bare/done',
+                             lambda m: state.update(done=True), QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    while not state['done']:
+        ex.spin_once(timeout_sec=0.1)
+
+
+if __name__ == '__main__':
+    rclpy.init()
+    role, a, b, c = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+    (master if role == 'master' else host)(a, b, c)
+    rclpy.try_shutdown()

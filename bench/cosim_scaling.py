@@ -1,0 +1,141 @@
+"""Benchmark: co-simulation throughput vs crowd size, against a bare rclpy barrier.
+
+Prints its figures and writes them to bench/RESULTS.md.  Not a test: the
+numbers depend on the machine and its load.  Targets (h = 10 ms, 2 cores):
+1000 walkers >= 5x real time, 100 walkers >= 10x, overhead <= 30 % over the
+bare barrier, cost per step linear in N.
+
+    python bench/cosim_scaling.py [--quick]
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from crowdbridge_bringup import scenario
+from crowdbridge_bringup.cli import SCENARIOS
+from crowdbridge_bringup.launcher import Run
+
+HERE = Path(__file__).parent
+DOMAIN = int(os.environ.get('BENCH_DOMAIN_ID', '97'))
+
+
+def rss_watch(stop, out):
+    """Peak RSS (MiB) of every process of our domain, by role."""
+    key = f'ROS_DOMAIN_ID={DOMAIN}'.encode()
+    while not stop.is_set():
+        for entry in Path('/proc').iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                if key not in (entry / 'environ').read_bytes().split(b'\0'):
+                    continue
+                cmd = (entry / 'cmdline').read_bytes()
+                rss = next(int(line.split()[1]) for line in
+                           (entry / 'status').read_text().splitlines()
+                           if line.startswith('VmRSS'))
+            except (OSError, StopIteration):
+                continue
+            role = 'host' if b'pedestrian_node' in cmd else (
+                'bridge' if b'bridge_node' in cmd else 'other')
+            out[(role, int(entry.name))] = max(out.get((role, int(entry.name)), 0), rss / 1024)
+        time.sleep(0.2)
+
+
+def cosim(n, per_process, duration, record):
+    s = scenario.load(SCENARIOS / 'default.yaml').with_overrides(
+        pedestrians=n, per_process=per_process, duration=duration)
+    rss = {}
+    stop = threading.Event()
+    watcher = threading.Thread(target=rss_watch, args=(stop, rss), daemon=True)
+    watcher.start()
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.monotonic()
+        result = Run(s, Path(tmp) / 'run' if record else None, domain_id=DOMAIN,
+                     progress=False).execute()
+        total = time.monotonic() - t0
+    stop.set()
+    watcher.join()
+    if result.exit_code != 0:
+        raise RuntimeError(f'run N={n} failed: {result.messages}')
+    hosts = [v for (role, _), v in rss.items() if role == 'host']
+    sm = result.summary
+    return {'N': n, 'hosts': s.hosts, 'record': record,
+            'steps_per_second': sm['steps_per_second'],
+            'real_time_factor': sm['real_time_factor'],
+            'discovery_seconds': sm['discovery_seconds'], 'run_wall_seconds': total,
+            'host_rss_mib': sum(hosts), 'us_per_step': 1e6 / sm['steps_per_second']}
+
+
+def bare(n, hosts, steps):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    script = str(HERE / 'bare_barrier.py')
+    procs = [subprocess.Popen([sys.executable, script, 'host', str(n), str(hosts), str(i)],
+                              env=env) for i in range(hosts)]
+    try:
+        out = subprocess.run([sys.executable, script, 'master', str(n), str(hosts), str(steps)],
+                             env=env, capture_output=True, text=True, timeout=600)
+        return json.loads(out.stdout.strip().splitlines()[-1])
+    finally:
+        for p in procs:
+            p.wait(timeout=30)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--quick', action='store_true', help='fewer sizes, shorter runs')
+    args = ap.parse_args()
+    sizes = [1, 10, 100, 1000] if args.quick else [1, 10, 100, 300, 1000, 3000]
+    rows = []
+    for n in sizes:
+        duration = 10.0 if n <= 300 else 5.0
+        for per in sorted({1000, max(1, n // 2)} if n >= 100 else {1000}):
+            for record in (True, False):
+                r = cosim(n, per, duration, record)
+                b = bare(n, r['hosts'], 2000)
+                r['bare_steps_per_second'] = b['steps_per_second']
+                r['overhead'] = b['steps_per_second'] / r['steps_per_second'] - 1
+                rows.append(r)
+                print(json.dumps(r), flush=True)
+    one = next(r for r in rows if r['N'] == 1 and r['record'])
+    big = [r for r in rows if r['N'] >= 100 and r['hosts'] == 1 and r['record']]
+    per_walker = [(r['host_rss_mib'] - one['host_rss_mib']) / (r['N'] - 1) for r in big]
+    write(rows, per_walker, args.quick)
+
+
+def write(rows, per_walker, quick):
+    lines = [
+        '# Benchmark results', '',
+        f'`bench/cosim_scaling.py{" --quick" if quick else ""}`, '
+        f'{datetime.date.today().isoformat()}, {platform.node()}, {os.cpu_count()} cores, '
+        f'Python {platform.python_version()}. h = 10 ms. Steps/s count the stepping only '
+        '(discovery excluded); the bare barrier runs the same message pattern (one '
+        'JointTrajectory out, one JointState per host back) with no physics, in the same '
+        'session. "overhead" = bare / co-simulation - 1.', '',
+        '| N | hosts | recorded | steps/s | real-time factor | us/step | bare steps/s | '
+        'overhead | discovery s | run wall s | host RSS MiB |',
+        '|---|---|---|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(
+            f"| {r['N']} | {r['hosts']} | {'yes' if r['record'] else 'no'} | "
+            f"{r['steps_per_second']:.0f} | {r['real_time_factor']:.1f} | "
+            f"{r['us_per_step']:.0f} | {r['bare_steps_per_second']:.0f} | "
+            f"{r['overhead']:+.0%} | {r['discovery_seconds']:.2f} | "
+            f"{r['run_wall_seconds']:.1f} | {r['host_rss_mib']:.0f} |")
+    lines += ['', 'Memory per walker (host RSS growth over N = 1, one host): '
+              + ', '.join(f'{m * 1024:.0f} KiB' for m in per_walker), '']
+    text = '\n'.join(lines)
+    print(text)
+    (HERE / 'RESULTS.md').write_text(text)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,301 @@
+"""The periodic inverted-pendulum gait as a nonlinear program (CasADi + IPOPT).
+
+One stride = two steps.  Foot 1 is at the origin (platform frame), foot 2
+at ``(xf2, zf2)`` is free, the next foot 1 is at ``(D, 0)`` with ``D`` the
+stride length.  Unknowns per step ``i``: the state just after heel-strike
+``s0_i`` (body position and velocity, platform position and velocity), the
+step time ``T_i`` and the push-off impulse ``I_i``; plus ``xf2, zf2, D``.
+Each step is integrated by ``n`` RK4 intervals from ``s0_i`` (multiple
+shooting: one shooting interval per step), then
+
+    push-off of the old leg (magnitude I_i, a decision variable),
+    heel-strike of the new leg (plastic: its length rate becomes 0),
+
+and the result must equal ``s0_{i+1}`` (the stride wraps with a shift of
+``D``).  The new leg must be exactly 1 long at heel-strike, its impulse
+``>= 0`` (the foot cannot pull), and the leg force ``>= 0`` at every RK
+node.  The cost is the cost of transport, :mod:`.cost`.
+
+A problem is built once for its *structure* (platform kind, what is fixed)
+and solved many times with parameters (platform constants, amplitude,
+speed, stride frequency, minimum step width) and warm starts, as in
+CasADi's ``direct_multiple_shooting`` example.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from . import cost as metabolic
+from .biped import F as BIPED
+from .units import Platform
+
+NS = 8                 # free state components per step start (J and D start at 0)
+PER_STEP = NS + 2      # s0, T, I
+NW = 2 * PER_STEP + 3  # + xf2, zf2, D
+KINDS = ('ground', 'treadmill', 'bridge')
+
+
+class GaitError(ValueError):
+    """An optimisation request that cannot be posed."""
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What a built problem fixes; each distinct structure is built once."""
+
+    kind: str = 'ground'            # ground | treadmill | bridge
+    fixed_speed: bool = False
+    fixed_stride_frequency: bool = False
+    min_step_width: bool = False
+    intervals: int = 30             # RK4 intervals per step
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise GaitError(f'unknown platform {self.kind!r}; known: {", ".join(KINDS)}')
+        if self.intervals < 4:
+            raise GaitError('at least 4 RK4 intervals per step')
+        if self.kind == 'treadmill' and not self.fixed_stride_frequency:
+            raise GaitError('on the treadmill the stride frequency is the platform frequency: '
+                            'fix it')
+
+
+@dataclass
+class Solution:
+    """An optimal gait: the decision vector and everything derived from it."""
+
+    structure: Structure
+    parameters: dict
+    w: np.ndarray
+    status: str
+    success: bool
+    iterations: int
+    solve_seconds: float
+    summary: dict = field(default_factory=dict)
+
+
+def unpack(w):
+    """Named pieces of the decision vector (works on numbers and symbols)."""
+    steps = []
+    for i in range(2):
+        o = i * PER_STEP
+        steps.append({'s0': w[o:o + NS], 'T': w[o + NS], 'I': w[o + NS + 1]})
+    o = 2 * PER_STEP
+    return steps, w[o], w[o + 1], w[o + 2]
+
+
+class IPGaitProblem:
+    """The NLP of one structure, solved with parameters."""
+
+    PARAMS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width')
+
+    def __init__(self, structure: Structure, ipopt_options: dict | None = None):
+        self.structure = st = structure
+        t0 = time.perf_counter()
+        w = ca.SX.sym('w', NW)
+        p = ca.SX.sym('p', len(self.PARAMS))
+        par = dict(zip(self.PARAMS, ca.vertsplit(p)))
+        plat = ca.vertcat(par['k'], par['b'], par['mu'])
+        steps, xf2, zf2, stride = unpack(w)
+        feet = [ca.vertcat(0, 0), ca.vertcat(xf2, zf2)]
+        n = st.intervals
+        g, lbg, ubg = [], [], []
+
+        def constrain(expr, lo, hi):
+            g.append(expr)
+            lbg.extend([lo] * expr.shape[0])
+            ubg.extend([hi] * expr.shape[0])
+
+        totals = {'J': 0, 'D': 0, 'W_pos': 0, 'W_neg': 0, 'swing': 0}
+        forces = []
+        for i, step in enumerate(steps):
+            foot = feet[i]
+            s = ca.vertcat(step['s0'], 0, 0)
+            dt = step['T'] / n
+            for _ in range(n):
+                f_node, _ = BIPED['force'](s, foot, plat)
+                forces.append(f_node)
+                s = BIPED['rk4'](s, foot, plat, dt)
+            f_end, _ = BIPED['force'](s, foot, plat)
+            forces.append(f_end)
+            s_po, w_po = BIPED['impulse'](s, foot, plat, step['I'])
+            if i == 0:
+                new_foot, shift = feet[1], 0
+            else:
+                new_foot, shift = ca.vertcat(stride, 0), stride
+            r = ca.vertcat(s_po[0] - new_foot[0], s_po[1], s_po[2] - new_foot[1] - s_po[6])
+            constrain(ca.dot(r, r) - 1, 0, 0)                  # new leg exactly 1 long
+            i_hs = BIPED['heel_strike'](s_po, new_foot, plat)
+            constrain(i_hs, 0, ca.inf)                         # the foot cannot pull
+            s_hs, w_hs = BIPED['impulse'](s_po, new_foot, plat, i_hs)
+            nxt = steps[(i + 1) % 2]['s0']
+            target = ca.vertcat(s_hs[0] - shift, s_hs[1:NS])
+            # On ground and treadmill the platform's motion is prescribed and
+            # returns to its start after one stride by construction; imposing
+            # its periodicity again would add redundant equalities (LICQ fails
+            # and IPOPT stalls).  Only the bridge's deck state is periodic by
+            # constraint.
+            rows = NS if (i == 0 or st.kind == 'bridge') else 6
+            constrain(nxt[:rows] - target[:rows], 0, 0)        # continuity / periodicity
+            totals['J'] += s[8]
+            totals['D'] += s[9]
+            totals['W_pos'] += w_po
+            totals['W_neg'] += w_hs
+            totals['swing'] += metabolic.swing(stride, step['T'])
+        constrain(ca.vertcat(*forces), 0, ca.inf)              # leg force >= 0
+        t_stride = steps[0]['T'] + steps[1]['T']
+        s1 = steps[0]['s0']
+        if st.kind == 'ground':
+            constrain(ca.vertcat(s1[6], s1[7]), 0, 0)
+        elif st.kind == 'treadmill':   # zp = A sin(w t + phi): the phase is free
+            constrain(s1[6] ** 2 + s1[7] ** 2 / par['k'] - par['amplitude'] ** 2, 0, 0)
+        if st.fixed_speed:
+            constrain(stride - par['speed'] * t_stride, 0, 0)
+        if st.fixed_stride_frequency:
+            constrain(t_stride * par['stride_frequency'] - 1, 0, 0)
+        if st.min_step_width:
+            constrain(zf2 - par['min_step_width'], 0, ca.inf)
+
+        terms = {
+            'resting': metabolic.resting(t_stride),
+            'stance_work': metabolic.stance_work(totals['W_pos'], totals['W_neg']),
+            'stance_force': metabolic.stance_force(totals['J']),
+            'swing': totals['swing'],
+        }
+        cot = sum(terms.values()) / stride
+        self._g = ca.vertcat(*g)
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        self.lbw, self.ubw = self._bounds()
+        opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
+                'ipopt.tol': 1e-10, 'ipopt.constr_viol_tol': 1e-10, 'ipopt.max_iter': 400}
+        opts.update(ipopt_options or {})
+        self.solver = ca.nlpsol('ip_gait', 'ipopt', {'x': w, 'p': p, 'f': cot, 'g': self._g},
+                                opts)
+        outputs = [cot, *terms.values(), totals['W_pos'], totals['W_neg'], totals['J'],
+                   totals['D'], ca.vertcat(*forces), self._g]
+        self.evaluate = ca.Function('evaluate', [w, p], outputs)
+        self.build_seconds = time.perf_counter() - t0
+
+    def _bounds(self):
+        lo = np.full(NW, -np.inf)
+        hi = np.full(NW, np.inf)
+        box = {0: (-1.0, 3.0), 2: (-1.0, 1.0), 3: (0.0, 2.0), 4: (-2.0, 2.0), 5: (-2.0, 2.0),
+               6: (-1.0, 1.0), 7: (-3.0, 3.0)}
+        for i in range(2):
+            o = i * PER_STEP
+            for j, (a, b) in box.items():
+                lo[o + j], hi[o + j] = a, b
+            lo[o + 1], hi[o + 1] = 0.2, 1.0           # body height
+            lo[o + NS], hi[o + NS] = 0.2, 8.0          # step time
+            lo[o + NS + 1], hi[o + NS + 1] = 0.0, 2.0  # push-off impulse
+        o = 2 * PER_STEP
+        lo[o], hi[o] = 0.0, 2.0         # xf2: foot 2 ahead of foot 1
+        lo[o + 1], hi[o + 1] = -1.0, 1.0  # zf2
+        lo[o + 2], hi[o + 2] = 0.05, 4.0  # stride length
+        return lo, hi
+
+    def parameter_vector(self, platform: Platform, amplitude=0.0, speed=0.0,
+                         stride_frequency=0.0, min_step_width=0.0):
+        return np.array([platform.k, platform.b, platform.mu, amplitude, speed,
+                         stride_frequency, min_step_width], dtype=float)
+
+    def solve(self, parameters: np.ndarray, guess: np.ndarray) -> Solution:
+        t0 = time.perf_counter()
+        out = self.solver(x0=guess, p=parameters, lbx=self.lbw, ubx=self.ubw,
+                          lbg=self.lbg, ubg=self.ubg)
+        seconds = time.perf_counter() - t0
+        stats = self.solver.stats()
+        w = np.asarray(out['x']).ravel()
+        sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist())), w,
+                       stats['return_status'], bool(stats['success']),
+                       int(stats['iter_count']), seconds)
+        sol.summary = self.describe(w, parameters)
+        return sol
+
+    def describe(self, w, parameters) -> dict:
+        """The gait's numbers, in the paper's non-dimensional units."""
+        vals = [np.asarray(v).ravel() for v in self.evaluate(w, parameters)]
+        cot, rest, work, force, swing, w_pos, w_neg, j, d, forces, g = vals
+        steps, xf2, zf2, stride = unpack(w)
+        t_stride = float(steps[0]['T'] + steps[1]['T'])
+        s1 = np.asarray(steps[0]['s0'])
+        k = parameters[0]
+        amplitude, phase = float('nan'), float('nan')
+        if k > 0:
+            w0 = math.sqrt(k)
+            amplitude = float(math.hypot(s1[6], s1[7] / w0))
+            phase = float(math.atan2(w0 * s1[6], s1[7]))
+        viol = np.concatenate([np.maximum(self.lbg - g, 0), np.maximum(g - self.ubg, 0)])
+        return {
+            'cost_of_transport': float(cot[0]),
+            'cost_terms': {'resting': float(rest[0]) / stride, 'stance_work': float(work[0]) /
+                           stride, 'stance_force': float(force[0]) / stride,
+                           'swing': float(swing[0]) / stride},
+            'speed': float(stride / t_stride),
+            'stride_frequency': 1.0 / t_stride,
+            'stride_length': float(stride),
+            'step_length': float(xf2),
+            'step_width': abs(float(zf2)),
+            'step_times': [float(steps[0]['T']), float(steps[1]['T'])],
+            'platform_amplitude': amplitude,
+            'phase': phase,
+            'push_off_work': float(w_pos[0]),
+            'heel_strike_work': float(w_neg[0]),
+            'net_leg_work': float(w_pos[0] + w_neg[0]),
+            'damper_dissipation': float(parameters[1] / parameters[2] * d[0])
+            if parameters[2] > 0 else 0.0,
+            'min_leg_force': float(forces.min()),
+            'constraint_violation': float(viol.max()) if viol.size else 0.0,
+        }
+
+
+def simulate_step(s0, foot, platform, step_time, intervals):
+    """Integrate one IP stance numerically with the optimiser's own RK4."""
+    s = np.concatenate([s0, [0.0, 0.0]])
+    dt = step_time / intervals
+    plat = np.array([platform.k, platform.b, platform.mu])
+    for _ in range(intervals):
+        s = np.asarray(BIPED['rk4'](s, foot, plat, dt)).ravel()
+    return s
+
+
+def planar_guess(step_angle=0.26, speed=0.3, lateral=0.0) -> np.ndarray:
+    """A planar IP walk to start from, consistent with the stance dynamics.
+
+    The body starts behind the foot at ``step_angle`` with ``speed`` along the
+    arc and vaults until it is as far ahead; that gives the step time.
+    ``lateral`` adds a 3D perturbation (the paper's seeds for non-planar
+    minima): alternate lateral foot placement and body sway.
+    """
+    th = step_angle
+    s0 = np.array([-math.sin(th), math.cos(th), 0.0,
+                   speed * math.cos(th), speed * math.sin(th), 0.0, 0.0, 0.0])
+    s = np.concatenate([s0, [0.0, 0.0]])
+    dt, t = 0.01, 0.0
+    plat = np.zeros(3)
+    while s[0] < math.sin(th) and t < 8.0:
+        s = np.asarray(BIPED['rk4'](s, [0.0, 0.0], plat, dt)).ravel()
+        t += dt
+    if s[0] < math.sin(th):
+        raise GaitError(f'no planar step from angle {th} at speed {speed}: the body falls back')
+    step = 2 * math.sin(th)
+    w = np.zeros(NW)
+    for i in range(2):
+        o = i * PER_STEP
+        si = s0.copy()
+        si[0] += i * step
+        sign = 1 if i == 0 else -1
+        si[2] = -sign * lateral * 0.5
+        si[5] = sign * lateral * 0.5
+        w[o:o + NS] = si
+        w[o + NS] = t
+        w[o + NS + 1] = 0.1
+    w[2 * PER_STEP] = step
+    w[2 * PER_STEP + 1] = lateral
+    w[2 * PER_STEP + 2] = 2 * step
+    return w

@@ -1,0 +1,129 @@
+"""One call to find an optimal gait: pose the problem, seed it, solve it.
+
+Problems are cached by structure (built once per process).  Without a warm
+start, several seeds are tried -- planar walks and planar walks perturbed in
+3D, the paper's way of finding both the planar and the non-planar minimum --
+and the lowest converged cost is kept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .ip_problem import GaitError, IPGaitProblem, Solution, Structure, planar_guess
+from .units import Platform
+
+_PROBLEMS: dict[Structure, IPGaitProblem] = {}
+
+
+def problem(structure: Structure) -> IPGaitProblem:
+    if structure not in _PROBLEMS:
+        _PROBLEMS[structure] = IPGaitProblem(structure)
+    return _PROBLEMS[structure]
+
+
+@dataclass(frozen=True)
+class Request:
+    """An optimisation request in the paper's non-dimensional units."""
+
+    kind: str = 'ground'               # ground (planar), treadmill, bridge
+    speed: float | None = None         # fixed forward speed, or free
+    stride_frequency: float | None = None
+    amplitude: float = 0.0             # treadmill amplitude (leg lengths)
+    pedestrians: float = 1.0           # bridge: lumped crowd size N
+    damping_scale: float = 1.0
+    stiffness_scale: float = 1.0
+    min_step_width: float = 0.0
+    intervals: int = 30
+
+    def __post_init__(self):
+        def bad(name, why):
+            raise GaitError(f'{name} {why}, got {getattr(self, name)!r}')
+        if self.speed is not None and not (math.isfinite(self.speed) and self.speed > 0):
+            bad('speed', 'must be > 0')
+        if self.stride_frequency is not None and not (
+                math.isfinite(self.stride_frequency) and self.stride_frequency > 0):
+            bad('stride_frequency', 'must be > 0')
+        if not (math.isfinite(self.amplitude) and self.amplitude >= 0):
+            bad('amplitude', 'must be >= 0')
+        if not (math.isfinite(self.pedestrians) and self.pedestrians > 0):
+            bad('pedestrians', 'must be > 0')
+        for name in ('damping_scale', 'stiffness_scale', 'min_step_width'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                bad(name, 'must be >= 0')
+        if self.kind == 'treadmill' and (self.stride_frequency is None or self.speed is None):
+            raise GaitError('the treadmill problem needs --speed and --stride-frequency '
+                            '(the stride frequency is the platform frequency)')
+
+    @property
+    def structure(self) -> Structure:
+        kind = self.kind
+        if kind == 'treadmill' and self.amplitude == 0.0:
+            kind = 'ground'      # a still treadmill is fixed ground
+        return Structure(kind, fixed_speed=self.speed is not None,
+                         fixed_stride_frequency=self.stride_frequency is not None,
+                         min_step_width=self.min_step_width > 0, intervals=self.intervals)
+
+    @property
+    def platform(self) -> Platform:
+        if self.kind == 'bridge':
+            return Platform.bridge(self.pedestrians, self.damping_scale, self.stiffness_scale)
+        if self.kind == 'treadmill' and self.amplitude > 0:
+            return Platform.treadmill(2 * math.pi * self.stride_frequency)
+        return Platform.ground()
+
+
+def seeds(req: Request, lateral=(0.0, 0.03, -0.03, 0.1)):
+    """Seeds: planar walks at a few speeds, perturbed in 3D, with platform phases."""
+    plat = req.platform
+    speeds = (0.35, 0.4, 0.3) if req.speed is None else (max(req.speed, 0.3),)
+    out = []
+    for v in speeds:
+        for lat in lateral:
+            try:
+                w = planar_guess(speed=v, lateral=lat)
+            except GaitError:
+                continue
+            if req.stride_frequency is not None:
+                w[10 - 2] = w[20 - 2] = 0.5 / req.stride_frequency
+            if req.speed is not None and req.stride_frequency is not None:
+                w[22] = req.speed / req.stride_frequency
+            phases = [0.0]
+            if req.kind == 'treadmill' and req.amplitude > 0:
+                phases = [math.pi / 2, 0.0, math.pi, -math.pi / 2]
+            elif req.kind == 'bridge':
+                phases = [0.0, math.pi / 2]
+            for phi in phases:
+                wi = w.copy()
+                if req.kind != 'ground' and plat.k > 0:
+                    a = req.amplitude if req.kind == 'treadmill' else 0.01
+                    om = math.sqrt(plat.k)
+                    wi[6], wi[7] = a * math.sin(phi), a * om * math.cos(phi)
+                    wi[16], wi[17] = -wi[6], -wi[7]
+                out.append(wi)
+    return out
+
+
+def optimize(req: Request, guess: np.ndarray | None = None, max_seeds: int | None = None
+             ) -> Solution:
+    """The optimal gait for ``req``: from ``guess`` if given, else the best of the seeds."""
+    prob = problem(req.structure)
+    p = prob.parameter_vector(req.platform, req.amplitude, req.speed or 0.0,
+                              req.stride_frequency or 0.0, req.min_step_width)
+    if guess is not None:
+        return prob.solve(p, guess)
+    best = None
+    tried = seeds(req)[:max_seeds] if max_seeds else seeds(req)
+    for w0 in tried:
+        sol = prob.solve(p, w0)
+        if sol.success and (best is None or not best.success or
+                            sol.summary['cost_of_transport'] <
+                            best.summary['cost_of_transport'] - 1e-9):
+            best = sol
+        elif best is None:
+            best = sol
+    best.summary['seeds_tried'] = len(tried)
+    return best
