@@ -99,7 +99,7 @@ class IPGaitProblem:
         t0 = time.perf_counter()
         w = ca.SX.sym('w', NW)
         p = ca.SX.sym('p', len(self.PARAMS))
-        par = dict(zip(self.PARAMS, ca.vertsplit(p)))
+        par = dict(zip(self.PARAMS, ca.vertsplit(p), strict=True))
         plat = ca.vertcat(par['k'], par['b'], par['mu'])
         steps, xf2, zf2, stride = unpack(w)
         feet = [ca.vertcat(0, 0), ca.vertcat(xf2, zf2)]
@@ -211,7 +211,7 @@ class IPGaitProblem:
         seconds = time.perf_counter() - t0
         stats = self.solver.stats()
         w = np.asarray(out['x']).ravel()
-        sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist())), w,
+        sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist(), strict=True)), w,
                        stats['return_status'], bool(stats['success']),
                        int(stats['iter_count']), seconds)
         sol.summary = self.describe(w, parameters)
@@ -299,3 +299,37 @@ def planar_guess(step_angle=0.26, speed=0.3, lateral=0.0) -> np.ndarray:
     w[2 * PER_STEP + 1] = lateral
     w[2 * PER_STEP + 2] = 2 * step
     return w
+
+
+def trajectory(sol: Solution, samples_per_interval: int = 1) -> dict:
+    """Re-simulate a solution with the optimiser's own RK4: states, forces, impulses.
+
+    Returns per step ``i``: ``t`` (from the stride start), ``state`` (rows of
+    :data:`~.biped.STATE`), ``force``, the foot ``(xf, zf)``, and the push-off
+    and heel-strike impulse magnitudes and works that end the step.
+    """
+    p = sol.parameters
+    plat = np.array([p['k'], p['b'], p['mu']])
+    steps, xf2, zf2, stride = unpack(sol.w)
+    feet = [np.array([0.0, 0.0]), np.array([xf2, zf2])]
+    n = sol.structure.intervals * samples_per_interval
+    out, t0 = [], 0.0
+    for i, step in enumerate(steps):
+        foot = feet[i]
+        s = np.concatenate([step['s0'], [0.0, 0.0]])
+        dt = step['T'] / n
+        states, forces = [s], [float(BIPED['force'](s, foot, plat)[0])]
+        for _ in range(n):
+            s = np.asarray(BIPED['rk4'](s, foot, plat, dt)).ravel()
+            states.append(s)
+            forces.append(float(BIPED['force'](s, foot, plat)[0]))
+        s_po, w_po = BIPED['impulse'](s, foot, plat, step['I'])
+        new_foot = feet[1] if i == 0 else np.array([stride, 0.0])
+        i_hs = float(BIPED['heel_strike'](s_po, new_foot, plat))
+        _, w_hs = BIPED['impulse'](s_po, new_foot, plat, i_hs)
+        out.append({'t': t0 + dt * np.arange(n + 1), 'state': np.array(states),
+                    'force': np.array(forces), 'foot': foot,
+                    'push_off': float(step['I']), 'push_off_work': float(w_po),
+                    'heel_strike': i_hs, 'heel_strike_work': float(w_hs)})
+        t0 += float(step['T'])
+    return {'steps': out, 'stride_length': float(stride), 'stride_time': t0}

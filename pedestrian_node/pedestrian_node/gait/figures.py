@@ -1,0 +1,142 @@
+"""The sweeps behind the paper's figures, as data (plots are separate).
+
+Each figure function returns rows (dicts) with the swept parameters and the
+optimal gait's numbers, non-dimensional as in the paper.  ``progress`` is
+called with ``(done, total)`` after each curve.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .continuation import _pass, pick
+from .optimize import Request, optimize
+
+PAPER = {
+    '2a': ['oscillation lowers the cost of transport',
+           'A = 0.03: noticeable reduction above stride frequency 0.3',
+           'larger amplitude: larger and broader reduction',
+           'optimal relative phase about pi/2; large step width'],
+    '3ab': ['oscillating solution optimal above a critical crowd size:',
+            '~750 at 1x damping, ~250 at 0.4x, ~1 at 0x',
+            'beyond it amplitude grows and cost falls with N (small reduction)',
+            'stride frequency ~0.3 (bridge 0.32); phase near 0'],
+    '3cd': ['0.5x damping: non-monotonic in stiffness,', 'cost lowest near 1.25x stiffness',
+            'higher stiffness, lower amplitude'],
+    's4': ['0x damping: oscillating optimal even for one pedestrian'],
+    's6': ['minimum step width 0.15: oscillating for all crowd sizes',
+           'large N: same as without the constraint'],
+}
+CROWD_SIZES = (1, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1500, 2000)
+OSCILLATING = 1e-3   # platform amplitude (leg lengths) above which a gait shakes the deck
+
+
+def row(sol, **swept):
+    sm = sol.summary
+    return {**swept, 'cost_of_transport': sm['cost_of_transport'],
+            'platform_amplitude': sm['platform_amplitude'], 'step_width': sm['step_width'],
+            'stride_frequency': sm['stride_frequency'], 'speed': sm['speed'],
+            'phase': sm['phase'], 'net_leg_work': sm['net_leg_work'],
+            'push_off_work': sm['push_off_work'], 'heel_strike_work': sm['heel_strike_work'],
+            'status': sol.status, 'success': sol.success}
+
+
+def _both_ways(requests, start_low, start_high, pool=None):
+    jobs = [(requests, start_low), (requests[::-1], start_high)]
+    if pool is not None:
+        fwd, bwd = pool.map(_pass, *zip(*jobs, strict=True))
+    else:
+        fwd, bwd = (_pass(*j) for j in jobs)
+    return [pick(a, b) for a, b in zip(fwd, bwd[::-1], strict=True)], fwd, bwd[::-1]
+
+
+def figure_2a(frequencies=None, amplitudes=(0.0, 0.03, 0.07), speed=0.4, pool=None,
+              progress=None):
+    """Treadmill: cost vs stride frequency at speed 0.4 for three amplitudes."""
+    freqs = list(frequencies or np.round(np.arange(0.3, 0.901, 0.05), 3))
+    rows = []
+    mid = min(range(len(freqs)), key=lambda i: abs(freqs[i] - 0.4))
+    for n_done, a in enumerate(amplitudes):
+        reqs = [Request('treadmill', speed=speed, stride_frequency=f, amplitude=a)
+                for f in freqs]
+        seed = optimize(reqs[mid])
+        out_lo = _pass(reqs[:mid + 1][::-1], seed.w)[-1]
+        out_hi = _pass(reqs[mid:], seed.w)[-1]
+        best, _, _ = _both_ways(reqs, out_lo.w, out_hi.w, pool)
+        rows += [row(s, amplitude=a, stride_frequency_set=f) for s, f in zip(best, freqs,
+                                                                              strict=True)]
+        if progress:
+            progress(n_done + 1, len(amplitudes))
+    return rows
+
+
+def _oscillating_seed(n, damping, stiffness, min_width=0.0):
+    """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping."""
+    base = dict(pedestrians=n, stiffness_scale=stiffness, min_step_width=min_width)
+    sol = optimize(Request('bridge', damping_scale=0.0, **base))
+    for d in np.linspace(0.0, damping, 6)[1:]:
+        nxt = optimize(Request('bridge', damping_scale=float(d), **base), guess=sol.w)
+        if nxt.success:
+            sol = nxt
+    return sol
+
+
+def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=None):
+    """Cost and deck amplitude vs crowd size, one curve per (damping, stiffness)."""
+    rows = []
+    for n_done, (damping, stiffness) in enumerate(curves):
+        reqs = [Request('bridge', pedestrians=n, damping_scale=damping,
+                        stiffness_scale=stiffness, min_step_width=min_width) for n in sizes]
+        low = optimize(reqs[0])
+        high = _oscillating_seed(sizes[-1], damping, stiffness, min_width)
+        best, fwd, bwd = _both_ways(reqs, low.w, high.w, pool)
+        for s, f, b, n in zip(best, fwd, bwd, sizes, strict=True):
+            r = row(s, pedestrians=n, damping_scale=damping, stiffness_scale=stiffness,
+                    min_step_width=min_width)
+            r['cost_forward'] = f.summary['cost_of_transport']
+            r['cost_backward'] = b.summary['cost_of_transport']
+            rows.append(r)
+        if progress:
+            progress(n_done + 1, len(curves))
+    return rows
+
+
+def critical_crowd_size(rows, damping, stiffness):
+    """Smallest crowd size from which the optimal gait shakes the deck (NaN if never).
+
+    Between the last planar and the first oscillating grid point, the
+    crossing of the two branches' costs is interpolated linearly.
+    """
+    rs = sorted((r for r in rows if r['damping_scale'] == damping
+                 and r['stiffness_scale'] == stiffness), key=lambda r: r['pedestrians'])
+    osc = [r['platform_amplitude'] > OSCILLATING for r in rs]
+    if not any(osc):
+        return math.nan
+    first = osc.index(True)
+    if all(osc[first:]) and first == 0:
+        return float(rs[0]['pedestrians'])
+    if not all(osc[first:]):
+        return math.nan
+    lo, hi = rs[first - 1], rs[first]
+    # planar cost is the same at lo and hi; the oscillating branch's at hi is lower
+    d_hi = hi['cost_of_transport'] - lo['cost_of_transport']
+    d_lo = lo['cost_backward'] - lo['cost_of_transport']  # oscillating branch at lo, if found
+    if d_lo > 1e-9 and d_hi < 0:
+        return lo['pedestrians'] + (hi['pedestrians'] - lo['pedestrians']) * d_lo / (d_lo - d_hi)
+    return float(hi['pedestrians'])
+
+
+FIGURES = {
+    '2a': lambda pool=None, progress=None: figure_2a(pool=pool, progress=progress),
+    '3ab': lambda pool=None, progress=None: bridge_curves(
+        [(d, 1.0) for d in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)], pool=pool, progress=progress),
+    '3cd': lambda pool=None, progress=None: bridge_curves(
+        [(0.5, s) for s in (0.75, 1.0, 1.25, 1.5)], pool=pool, progress=progress),
+    's4': lambda pool=None, progress=None: bridge_curves(
+        [(0.0, s) for s in (0.75, 1.0, 1.25, 1.5)], sizes=(1, 10, 100, 500, 1000, 2000),
+        pool=pool, progress=progress),
+    's6': lambda pool=None, progress=None: bridge_curves(
+        [(1.0, 1.0)], min_width=0.15, pool=pool, progress=progress),
+}
