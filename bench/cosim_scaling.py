@@ -20,6 +20,8 @@ import threading
 import time
 from pathlib import Path
 
+from results import write_section
+
 from crowdbridge_bringup import scenario
 from crowdbridge_bringup.cli import SCENARIOS
 from crowdbridge_bringup.launcher import Run
@@ -92,6 +94,7 @@ def bare(n, hosts, steps):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--quick', action='store_true', help='fewer sizes, shorter runs')
+    ap.add_argument('--repeats', type=int, default=3, help='runs per configuration (best kept)')
     args = ap.parse_args()
     sizes = [1, 10, 100, 1000] if args.quick else [1, 10, 100, 300, 1000, 3000]
     rows = []
@@ -99,27 +102,40 @@ def main():
         duration = 10.0 if n <= 300 else 5.0
         for per in sorted({1000, max(1, n // 2)} if n >= 100 else {1000}):
             for record in (True, False):
-                r = cosim(n, per, duration, record)
-                b = bare(n, r['hosts'], 2000)
+                # best of `repeats`: throughput on a shared, noisy machine
+                repeats = 1 if n >= 3000 else args.repeats
+                r = max((cosim(n, per, duration, record) for _ in range(repeats)),
+                        key=lambda x: x['steps_per_second'])
+                b = max((bare(n, r['hosts'], 2000) for _ in range(repeats)),
+                        key=lambda x: x['steps_per_second'])
                 r['bare_steps_per_second'] = b['steps_per_second']
+                r['repeats'] = repeats
                 r['overhead'] = b['steps_per_second'] / r['steps_per_second'] - 1
                 rows.append(r)
                 print(json.dumps(r), flush=True)
     one = next(r for r in rows if r['N'] == 1 and r['record'])
     big = [r for r in rows if r['N'] >= 100 and r['hosts'] == 1 and r['record']]
     per_walker = [(r['host_rss_mib'] - one['host_rss_mib']) / (r['N'] - 1) for r in big]
-    write(rows, per_walker, args.quick)
+    write(rows, per_walker, big, args.quick)
 
 
-def write(rows, per_walker, quick):
+def slope(rows):
+    import numpy as np
+    if len(rows) < 2:
+        return float('nan')
+    return float(np.polyfit([r['N'] for r in rows], [r['us_per_step'] for r in rows], 1)[0])
+
+
+def write(rows, per_walker, big, quick):
     lines = [
-        '# Benchmark results', '',
+        '## Co-simulation scaling (`bench/cosim_scaling.py`)', '',
         f'`bench/cosim_scaling.py{" --quick" if quick else ""}`, '
         f'{datetime.date.today().isoformat()}, {platform.node()}, {os.cpu_count()} cores, '
         f'Python {platform.python_version()}. h = 10 ms. Steps/s count the stepping only '
         '(discovery excluded); the bare barrier runs the same message pattern (one '
         'JointTrajectory out, one JointState per host back) with no physics, in the same '
-        'session. "overhead" = bare / co-simulation - 1.', '',
+        'session; each figure is the best of 3 runs (1 at N = 3000). '
+        '"overhead" = bare / co-simulation - 1.', '',
         '| N | hosts | recorded | steps/s | real-time factor | us/step | bare steps/s | '
         'overhead | discovery s | run wall s | host RSS MiB |',
         '|---|---|---|---|---|---|---|---|---|---|---|']
@@ -130,11 +146,15 @@ def write(rows, per_walker, quick):
             f"{r['us_per_step']:.0f} | {r['bare_steps_per_second']:.0f} | "
             f"{r['overhead']:+.0%} | {r['discovery_seconds']:.2f} | "
             f"{r['run_wall_seconds']:.1f} | {r['host_rss_mib']:.0f} |")
-    lines += ['', 'Memory per walker (host RSS growth over N = 1, one host): '
+    lines += ['', 'Memory per walker (host RSS growth over N = 1, one host, N = '
+              + ', '.join(str(r['N']) for r in big) + '): '
               + ', '.join(f'{m * 1024:.0f} KiB' for m in per_walker), '']
+    lines += ['', 'Cost per step vs N (one host, recorded): '
+              + ', '.join(f"N = {r['N']}: {r['us_per_step']:.0f} us" for r in big)
+              + f'; slope {slope(big):.2f} us per walker.', '']
     text = '\n'.join(lines)
     print(text)
-    (HERE / 'RESULTS.md').write_text(text)
+    write_section('cosim_scaling', text)
 
 
 if __name__ == '__main__':

@@ -90,3 +90,49 @@ def test_report_json_has_the_documented_keys(domain, tmp_path):
         assert key in summary
     assert summary['pedestrians'] == 3 and summary['duration_s'] == pytest.approx(2.0)
     assert (tmp_path / 'rep' / 'report.png').stat().st_size > 10_000
+
+
+def test_optimize_json_has_the_documented_keys_and_saves_a_gait(tmp_path):
+    gait = tmp_path / 'planar.json'
+    r = run_crowdbridge('optimize', 'planar', '--json', '--save', gait, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ('cost_of_transport', 'speed', 'stride_frequency', 'step_length', 'step_width',
+                'platform_amplitude', 'phase', 'cost_terms', 'push_off_work',
+                'heel_strike_work', 'solver_status', 'iterations', 'solve_seconds', 'units'):
+        assert key in out, key
+    assert set(out['cost_terms']) == {'resting', 'stance_work', 'stance_force', 'swing'}
+    assert out['solver_status'] == 'Solve_Succeeded' and 'non-dimensional' in out['units']
+    assert out['cost_of_transport'] == pytest.approx(0.364, abs=0.002)
+    assert json.loads(gait.read_text())['format'] == 'crowdbridge-gait'
+    r = run_crowdbridge('optimize', 'planar', '--save', gait, timeout=60)
+    assert r.returncode == 2 and 'exists already' in r.stderr
+
+
+@pytest.mark.parametrize('args, message', [
+    (['treadmill', '--speed', '-0.4', '--stride-frequency', '0.4'], 'speed must be > 0'),
+    (['treadmill', '--speed', '0.4', '--stride-frequency', '0'], 'stride_frequency must be > 0'),
+    (['treadmill', '--speed', '0.4', '--stride-frequency', '0.4', '--amplitude', '-0.1'],
+     'amplitude must be >= 0'),
+    (['treadmill', '--speed', '0.4'], 'needs --speed and --stride-frequency'),
+    (['bridge', '--pedestrians', '-3'], 'pedestrians must be > 0'),
+    (['planar', '--force-parameterised'], 'not available yet'),
+])
+def test_bad_optimize_requests(args, message):
+    r = run_crowdbridge('optimize', *args, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
+
+
+def test_unknown_problem_name():
+    r = run_crowdbridge('optimize', 'trampoline', timeout=60)
+    assert r.returncode == 2 and "invalid choice: 'trampoline'" in r.stderr
+
+
+def test_failed_solve_exits_non_zero_and_writes_no_gait(tmp_path):
+    # far too slow for a stride frequency of 2 at speed 3: no feasible IP gait
+    gait = tmp_path / 'g.json'
+    r = run_crowdbridge('optimize', 'treadmill', '--speed', '3.0', '--stride-frequency', '2.0',
+                        '--amplitude', '0.05', '--save', gait, timeout=300)
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    assert 'IPOPT says' in r.stderr and not gait.exists()

@@ -149,3 +149,30 @@ def test_interrupted_run_stops_every_process_and_leaves_a_valid_recording(domain
     s = report.summarize(report.load_run(out))
     assert s['steps_recorded'] >= 50 and s['finished']
     assert len(deck_payloads(out)) == s['steps_recorded']
+
+
+def test_a_crowd_that_builds_up_joins_on_schedule(domain, tmp_path):
+    from rosbags.highlevel import AnyReader
+    sc = write_scenario(tmp_path / 'arrivals.yaml', """
+/**: {ros__parameters: {duration: 4.0}}
+/crowd:
+  ros__parameters:
+    pedestrians: 6
+    per_process: 4
+    arrival: {initial: 2, batch: 2, interval: 1.0}
+    walkers: {leave_time: {distribution: uniform, low: 3.5, high: 3.5}}
+""")
+    out = tmp_path / 'arrivals'
+    r = run_crowdbridge('run', '--scenario', sc, '--record', out, '--no-progress')
+    assert r.returncode == 0, r.stderr
+    run = report.load_run(out)
+    size_at = dict(zip(np.round(run.crowd_t, 2), run.crowd_size, strict=True))
+    assert [size_at[t] for t in (0.0, 0.99, 1.0, 1.99, 2.0, 3.49)] == [2, 2, 4, 4, 6, 6]
+    assert 3.5 not in size_at            # everyone has left at 3.5 s
+    joined = Counter()
+    with AnyReader([out]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/crowd/events']
+        for conn, _, raw in reader.messages(connections=conns):
+            for st in reader.deserialize(raw, conn.msgtype).status:
+                joined[st.message] += 1
+    assert joined['joined'] == 6 and joined['left'] == 6 and joined['finished'] == 1

@@ -30,7 +30,6 @@ from builtin_interfaces.msg import Duration as DurationMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -41,6 +40,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from . import protocol
 from .deck import DeckIntegrator, DeckParameters
 from .lockstep import Roster
+from .spinning import SubscriptionSpinner
 
 NEVER = -1.0  # leave_times entry for a walker that stays to the end
 
@@ -53,7 +53,10 @@ class BridgeNode(Node):
     """Deck dynamics plus the lockstep barrier."""
 
     def __init__(self):
-        super().__init__(protocol.BRIDGE_NODE_NAME)
+        # Lean: no parameter services, rosout or type-description service.  rclpy's
+        # executor rebuilds its wait set over every entity on each spin, and those
+        # services tripled the cost of a coupling step (bench/RESULTS.md).
+        super().__init__(protocol.BRIDGE_NODE_NAME, **protocol.LEAN_NODE)
         d = self.declare_parameter
         d('mass', DeckParameters.mass)
         d('damping', DeckParameters.damping)
@@ -322,8 +325,7 @@ def main(argv=None):
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
 
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    executor = SubscriptionSpinner(node.context, [node.batch_sub, node.single_sub])
     rc = 0
     if not node.wait_for_discovery(executor):
         if node.stop_requested:
@@ -346,7 +348,6 @@ def main(argv=None):
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.05)
     print('SUMMARY ' + json.dumps(summary), flush=True)
-    executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
     return rc

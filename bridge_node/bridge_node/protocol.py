@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 DECK_JOINT = 'deck_lateral'
@@ -69,6 +70,16 @@ EVENT_JOINED = 'joined'
 EVENT_LEFT = 'left'
 EVENT_LOST = 'lost'
 EVENT_FINISHED = 'finished'
+
+
+# Nodes of the co-simulation are lean (shared/docs/ros2_notes.md): no parameter
+# services, no rosout, no type-description service.  Parameters still come
+# from --params-file and -p; they are fixed for a run.
+LEAN_NODE = {
+    'start_parameter_services': False,
+    'enable_rosout': False,
+    'parameter_overrides': [Parameter('start_type_description_service', value=False)],
+}
 
 
 def walker_name(index: int) -> str:

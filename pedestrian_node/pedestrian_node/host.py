@@ -25,7 +25,6 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -33,6 +32,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from bridge_node import protocol
+from bridge_node.spinning import SubscriptionSpinner
 
 from .models import DeckSample, model_class
 
@@ -48,7 +48,7 @@ class WalkerNode(Node):
 
     def __init__(self, name: str, model, context=None):
         super().__init__(name, namespace=protocol.CROWD_NAMESPACE, context=context,
-                         start_parameter_services=False, enable_rosout=False)
+                         **protocol.LEAN_NODE)
         self.values = {}
         for spec in model.all_parameters():
             if spec.default is None:
@@ -75,7 +75,7 @@ class HostNode(Node):
     """Carries the walkers of this process and answers the bridge for them."""
 
     def __init__(self):
-        super().__init__('host', namespace=protocol.CROWD_NAMESPACE)
+        super().__init__('host', namespace=protocol.CROWD_NAMESPACE, **protocol.LEAN_NODE)
         self.declare_parameter('walkers', Parameter.Type.STRING_ARRAY)
         self.declare_parameter('model', 'oscillator')
         self.declare_parameter('coupling_step', 0.01)
@@ -183,8 +183,7 @@ def main(argv=None):
         print(f'pedestrian_node: error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(host)
+    executor = SubscriptionSpinner(host.context, [host.deck_sub, host.events_sub])
     rc = 0
     try:
         while not (host.finished or stop['requested']):
@@ -192,7 +191,6 @@ def main(argv=None):
     except HostError as exc:
         print(f'pedestrian_node: error: {exc}', file=sys.stderr)
         rc = 3
-    executor.shutdown()
     for w in host.walker_nodes:
         w.destroy_node()
     host.destroy_node()

@@ -72,10 +72,20 @@ def figure_2a(frequencies=None, amplitudes=(0.0, 0.03, 0.07), speed=0.4, pool=No
     return rows
 
 
+_CACHE: dict = {}
+
+
+def _cached(key, make):
+    if key not in _CACHE:
+        _CACHE[key] = make()
+    return _CACHE[key]
+
+
 def _oscillating_seed(n, damping, stiffness, min_width=0.0):
     """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping."""
     base = dict(pedestrians=n, stiffness_scale=stiffness, min_step_width=min_width)
-    sol = optimize(Request('bridge', damping_scale=0.0, **base))
+    sol = _cached(('undamped', n, stiffness, min_width),
+                  lambda: optimize(Request('bridge', damping_scale=0.0, **base)))
     for d in np.linspace(0.0, damping, 6)[1:]:
         nxt = optimize(Request('bridge', damping_scale=float(d), **base), guess=sol.w)
         if nxt.success:
@@ -89,7 +99,9 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
     for n_done, (damping, stiffness) in enumerate(curves):
         reqs = [Request('bridge', pedestrians=n, damping_scale=damping,
                         stiffness_scale=stiffness, min_step_width=min_width) for n in sizes]
-        low = optimize(reqs[0])
+        # The planar optimum pushes no lateral force: the same for every deck.
+        low = (_cached('planar', lambda: optimize(Request('bridge', pedestrians=1)))
+               if min_width == 0 else optimize(reqs[0]))
         high = _oscillating_seed(sizes[-1], damping, stiffness, min_width)
         best, fwd, bwd = _both_ways(reqs, low.w, high.w, pool)
         for s, f, b, n in zip(best, fwd, bwd, sizes, strict=True):

@@ -3,9 +3,12 @@
     crowdbridge run    [--scenario FILE] [--pedestrians N] [--per-process K] ...
     crowdbridge report DIR [--out DIR] [--json]
     crowdbridge sweep  --pedestrians 50,100,... [--out DIR] ...
+    crowdbridge optimize planar|treadmill|bridge [--speed V] ... [--save FILE] [--json]
+    crowdbridge figure 2a|3ab|3cd|s4|s6 [--out DIR]
 
-Exit codes: 0 success, 2 bad input, 3 a node failed, 4 walkers were lost
-(the run finished without them), 130 interrupted (the recording is valid).
+Exit codes: 0 success, 1 the optimiser found no optimal gait, 2 bad input,
+3 a node failed, 4 walkers were lost (the run finished without them),
+130 interrupted (the recording is valid).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import os
 import sys
 from pathlib import Path
 
+from . import optimise_cli
 from . import scenario as scenario_mod
 from .launcher import EXIT_BAD_INPUT, EXIT_OK, Run
 
@@ -78,6 +82,8 @@ def build_parser():
                     help='comma-separated crowd sizes, e.g. 50,100,150,200')
     _add_run_options(sw, sweep=True)
     sw.add_argument('--out', type=Path, help='sweep directory (default runs/sweep_<date>_<time>)')
+
+    optimise_cli.add_parsers(sub, _float)
     return parser
 
 
@@ -159,8 +165,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     from .report import ReportError
+    commands = {'run': cmd_run, 'report': cmd_report, 'sweep': cmd_sweep,
+                'optimize': optimise_cli.cmd_optimize, 'figure': optimise_cli.cmd_figure}
     try:
-        return {'run': cmd_run, 'report': cmd_report, 'sweep': cmd_sweep}[args.command](args)
+        return commands[args.command](args)
     except (scenario_mod.ScenarioError, ReportError, ValueError) as exc:
         print(f'crowdbridge {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT

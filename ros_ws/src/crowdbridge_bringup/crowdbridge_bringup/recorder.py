@@ -44,6 +44,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.typesys import Stores, get_typestore
 
 from bridge_node import protocol
+from bridge_node.spinning import SubscriptionSpinner
 
 # rosbag2 writes "infinite" QoS durations this way.
 _INFINITE = QosTime(sec=2147483647, nsec=4294967295)
@@ -131,7 +132,7 @@ class CrowdRecorder(Node):
     """Subscribes raw to every recorded topic and writes each message as it comes."""
 
     def __init__(self):
-        super().__init__('crowd_recorder')
+        super().__init__('crowd_recorder', **protocol.LEAN_NODE)
         output = self.declare_parameter('output', '').value
         self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
         if not output:
@@ -176,8 +177,7 @@ def main(argv=None):
         rclpy.try_shutdown()
         return 2
     bag, drain = node.bag, node.drain_seconds
-    executor = rclpy.executors.SingleThreadedExecutor()
-    executor.add_node(node)
+    executor = SubscriptionSpinner(node.context, node.subs)
     try:
         while not (stop['requested'] or node.finished):
             executor.spin_once(timeout_sec=0.1)
@@ -190,7 +190,6 @@ def main(argv=None):
         bag.close()
         print(f'crowd_recorder: wrote {bag.count} messages to {bag_file(bag.directory)}',
               file=sys.stderr)
-        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

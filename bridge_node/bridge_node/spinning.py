@@ -1,0 +1,42 @@
+"""Waiting on a few subscriptions without rclpy's executor.
+
+rclpy's ``SingleThreadedExecutor.spin_once`` rebuilds its wait set in
+Python over every entity of every node on each call: ~0.5 ms here, more
+than the whole coupling step needs (profiled, see bench/RESULTS.md).  The
+co-simulation's nodes only have subscriptions in their hot path, so they
+wait on exactly those, the way rclpy's own ``wait_for_message`` does, and
+drain every ready subscription before waiting again.  Callbacks run in this
+thread, one message at a time, as with the single-threaded executor.
+"""
+
+from __future__ import annotations
+
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+
+class SubscriptionSpinner:
+    """``spin_once`` over a fixed list of subscriptions."""
+
+    def __init__(self, context, subscriptions):
+        self.subscriptions = list(subscriptions)
+        self._wait_set = _rclpy.WaitSet(len(self.subscriptions), 0, 0, 0, 0, 0, context.handle)
+
+    def spin_once(self, timeout_sec: float) -> int:
+        """Wait up to ``timeout_sec`` for messages; run their callbacks; return how many."""
+        ws = self._wait_set
+        ws.clear_entities()
+        for sub in self.subscriptions:
+            ws.add_subscription(sub.handle)
+        ws.wait(int(timeout_sec * 1e9))
+        ready = ws.get_ready_entities('subscription')
+        handled = 0
+        for sub in self.subscriptions:
+            if sub.handle.pointer not in ready:
+                continue
+            while True:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                sub.callback(taken[0])
+                handled += 1
+        return handled

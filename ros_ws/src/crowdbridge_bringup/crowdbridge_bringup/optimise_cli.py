@@ -1,0 +1,120 @@
+"""``crowdbridge optimize`` and ``crowdbridge figure``: the gait optimiser's commands.
+
+All numbers are non-dimensional, as in the paper: mass by the pedestrian's
+mass, length by the leg length, time by sqrt(leg length / g).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+UNITS_NOTE = 'non-dimensional: mass m, length l_max, time sqrt(l_max/g) (paper units)'
+KIND = {'planar': 'ground', 'treadmill': 'treadmill', 'bridge': 'bridge'}
+EXIT_SOLVER_FAILED = 1
+
+
+def add_parsers(sub, float_type):
+    opt = sub.add_parser('optimize', help='an energy-optimal periodic gait (CasADi + IPOPT)')
+    opt.add_argument('problem', choices=sorted(KIND), help='fixed ground, shaken treadmill, '
+                                                          'or shaky bridge (lumped crowd)')
+    opt.add_argument('--speed', type=float_type, help='fixed forward speed (free if omitted)')
+    opt.add_argument('--stride-frequency', type=float_type,
+                     help='fixed stride frequency (on the treadmill: the platform frequency)')
+    opt.add_argument('--amplitude', type=float_type, default=0.0,
+                     help='treadmill amplitude in leg lengths (default 0)')
+    opt.add_argument('--pedestrians', type=float_type, default=1.0,
+                     help='bridge: crowd size N of the lumped crowd (default 1)')
+    opt.add_argument('--damping-scale', type=float_type, default=1.0)
+    opt.add_argument('--stiffness-scale', type=float_type, default=1.0)
+    opt.add_argument('--min-step-width', type=float_type, default=0.0)
+    opt.add_argument('--intervals', type=int, default=30, help='RK4 intervals per step')
+    opt.add_argument('--force-parameterised', action='store_true',
+                     help='piecewise-linear leg force instead of IP stance (not available yet)')
+    opt.add_argument('--save', type=Path, help='write the gait file (JSON) here')
+    opt.add_argument('--json', action='store_true', help='print one JSON object')
+
+    fig = sub.add_parser('figure', help="run the sweep behind one of the paper's figures")
+    fig.add_argument('name', choices=['2a', '3ab', '3cd', 's4', 's6'])
+    fig.add_argument('--out', type=Path, default=Path('runs/figures'))
+
+
+def cmd_optimize(args) -> int:
+    from pedestrian_node.gait import gaitfile
+    from pedestrian_node.gait.ip_problem import GaitError
+    from pedestrian_node.gait.optimize import Request, optimize
+    if args.force_parameterised:
+        raise GaitError('the force-parameterised gait is not available yet '
+                        '(only the inverted-pendulum gait is)')
+    if args.save is not None and args.save.exists():
+        raise GaitError(f'{args.save} exists already; not overwriting a gait file')
+    req = Request(KIND[args.problem], speed=args.speed, stride_frequency=args.stride_frequency,
+                  amplitude=args.amplitude, pedestrians=args.pedestrians,
+                  damping_scale=args.damping_scale, stiffness_scale=args.stiffness_scale,
+                  min_step_width=args.min_step_width, intervals=args.intervals)
+    if args.problem != 'treadmill' and args.amplitude:
+        raise GaitError('--amplitude is for the treadmill problem')
+    sol = optimize(req)
+    sm = sol.summary
+    out = {k: sm[k] for k in ('cost_of_transport', 'speed', 'stride_frequency', 'step_length',
+                              'step_width', 'platform_amplitude', 'phase', 'cost_terms',
+                              'push_off_work', 'heel_strike_work', 'net_leg_work')}
+    out.update({'solver_status': sol.status, 'iterations': sol.iterations,
+                'solve_seconds': sol.solve_seconds, 'units': UNITS_NOTE,
+                'problem': args.problem})
+    out = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+           for k, v in out.items()}
+    if not sol.success:
+        print(f'crowdbridge optimize: no optimal gait: IPOPT says {sol.status} '
+              f'after {sol.iterations} iterations', file=sys.stderr)
+        if args.json:
+            print(json.dumps(out))
+        return EXIT_SOLVER_FAILED
+    if args.save is not None:
+        gaitfile.save(sol, args.save, req)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f'{args.problem} gait ({UNITS_NOTE})')
+        for k, v in out.items():
+            if k == 'cost_terms':
+                for kk, vv in v.items():
+                    print(f'{"  " + kk:>22}: {vv:.6g}')
+            elif isinstance(v, float):
+                print(f'{k:>22}: {v:.6g}')
+            elif k not in ('units', 'problem'):
+                print(f'{k:>22}: {v}')
+        if args.save:
+            print(f'{"gait file":>22}: {args.save}')
+    return 0
+
+
+def cmd_figure(args) -> int:
+    from tqdm import tqdm
+
+    from pedestrian_node.gait import figures
+
+    from .paper_figures import plot
+    args.out.mkdir(parents=True, exist_ok=True)
+    with tqdm(total=1, desc=f'figure {args.name}', unit='curve', file=sys.stderr) as bar:
+        def progress(done, total):
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            rows = figures.FIGURES[args.name](pool=pool, progress=progress)
+    csv_path = args.out / f'figure_{args.name}.csv'
+    with csv_path.open('w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    png, notes = plot(args.name, rows, args.out / f'figure_{args.name}.png')
+    (args.out / f'figure_{args.name}.json').write_text(json.dumps(notes, indent=1) + '\n')
+    for line in notes.get('findings', []):
+        print(line)
+    print(f'figure {args.name}: {csv_path}, {png}')
+    return 0

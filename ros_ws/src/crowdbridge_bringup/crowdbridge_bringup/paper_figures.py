@@ -1,0 +1,83 @@
+"""Plots of the paper's figures from the optimiser's sweeps, with the paper's statements."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402
+
+from pedestrian_node.gait import figures  # noqa: E402
+from pedestrian_node.gait.units import Units  # noqa: E402
+
+PAPER_CRITICAL = {(1.0, 1.0): 750, (0.4, 1.0): 250, (0.0, 1.0): 1}
+
+
+def _statement_box(ax, name):
+    ax.text(0.99, 0.98, 'paper: ' + '\n'.join(figures.PAPER[name]), transform=ax.transAxes,
+            ha='right', va='top', fontsize=7, bbox={'fc': 'w', 'ec': '0.7', 'alpha': 0.85})
+
+
+def plot(name, rows, path):
+    if name == '2a':
+        return _plot_2a(rows, path)
+    return _plot_bridge(name, rows, path)
+
+
+def _plot_2a(rows, path):
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    notes = {'findings': []}
+    for a in sorted({r['amplitude'] for r in rows}):
+        rs = [r for r in rows if r['amplitude'] == a and r['success']]
+        ax.plot([r['stride_frequency_set'] for r in rs], [r['cost_of_transport'] for r in rs],
+                'o-', ms=3, label=f'amplitude {a:g}')
+        notes['findings'].append(f'A = {a:g}: cost ' + ', '.join(
+            f"{r['stride_frequency_set']:.2f}: {r['cost_of_transport']:.4f}" for r in rs))
+    ax.set_xlabel('stride frequency (non-dim)')
+    ax.set_ylabel('cost of transport (non-dim)')
+    ax.set_title('Fig. 2a: shaken treadmill, speed 0.4')
+    ax.legend(loc='lower left', fontsize=8)
+    ax.grid(alpha=0.3)
+    _statement_box(ax, '2a')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path, notes
+
+
+def _plot_bridge(name, rows, path):
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
+    curves = sorted({(r['damping_scale'], r['stiffness_scale']) for r in rows})
+    notes = {'findings': [], 'critical_crowd_size': {}}
+    leg = Units().leg_length
+    for d, s in curves:
+        rs = sorted((r for r in rows if (r['damping_scale'], r['stiffness_scale']) == (d, s)),
+                    key=lambda r: r['pedestrians'])
+        nc = figures.critical_crowd_size(rows, d, s)
+        label = f'{d:g}x damping, {s:g}x stiffness'
+        notes['critical_crowd_size'][label] = nc
+        paper = PAPER_CRITICAL.get((d, s)) if name in ('3ab', 's4') else None
+        notes['findings'].append(f'{label}: critical crowd size {nc:.0f}'
+                                 + (f' (paper ~{paper})' if paper else ''))
+        n = [r['pedestrians'] for r in rs]
+        line, = ax1.plot(n, [r['cost_of_transport'] for r in rs], 'o-', ms=3, label=label)
+        ax2.plot(n, [r['platform_amplitude'] * leg * 100 for r in rs], 'o-', ms=3,
+                 color=line.get_color())
+        if paper and math.isfinite(paper):
+            ax2.axvline(paper, color=line.get_color(), ls=':', lw=1)
+    for ax in (ax1, ax2):
+        ax.set_xscale('symlog', linthresh=10)
+        ax.set_xlabel('crowd size N (lumped, in step)')
+        ax.grid(alpha=0.3)
+    ax1.set_ylabel('cost of transport (non-dim)')
+    ax2.set_ylabel('deck amplitude [cm]')
+    ax1.legend(fontsize=7, loc='lower left')
+    ax2.set_title('dotted: paper\'s critical crowd size', fontsize=8)
+    fig.suptitle(f'Fig. {name}: shaky bridge (Millennium Bridge modal values)')
+    _statement_box(ax1, name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path, notes

@@ -1,0 +1,183 @@
+"""The gait optimiser against the paper and against physics."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pedestrian_node.gait import gaitfile
+from pedestrian_node.gait.biped import F as BIPED
+from pedestrian_node.gait.ip_problem import GaitError, trajectory, unpack
+from pedestrian_node.gait.optimize import Request, optimize, problem
+from pedestrian_node.gait.units import Platform
+
+PLANAR_COT = 0.3643
+
+
+@pytest.fixture(scope='module')
+def planar():
+    return optimize(Request('ground'))
+
+
+@pytest.fixture(scope='module')
+def treadmill():
+    return optimize(Request('treadmill', speed=0.4, stride_frequency=0.4, amplitude=0.03))
+
+
+@pytest.fixture(scope='module')
+def shaky_bridge():
+    """An oscillating optimum: 0x damping, continued to 0.4x damping at N = 1000."""
+    sol = optimize(Request('bridge', pedestrians=1000, damping_scale=0.0))
+    for d in (0.1, 0.2, 0.3, 0.4):
+        sol = optimize(Request('bridge', pedestrians=1000, damping_scale=d), guess=sol.w)
+        assert sol.success
+    return sol
+
+
+def test_planar_optimum_matches_the_paper(planar):
+    sm = planar.summary
+    assert planar.success
+    # model.md / paper: cost of transport about 0.36, stride frequency ~0.30, speed ~0.31
+    assert sm['cost_of_transport'] == pytest.approx(0.36, abs=0.01)
+    assert sm['stride_frequency'] == pytest.approx(0.30, abs=0.01)
+    assert sm['speed'] == pytest.approx(0.31, abs=0.01)
+    assert sum(sm['cost_terms'].values()) == pytest.approx(sm['cost_of_transport'], rel=1e-12)
+    assert sm['step_width'] < 1e-6
+    # IP walking: push-off and heel-strike works cancel on fixed ground, up to the
+    # energy error of RK4 over a stride at 30 intervals per step (~4e-8)
+    assert sm['push_off_work'] == pytest.approx(-sm['heel_strike_work'], rel=1e-5)
+
+
+@pytest.mark.parametrize('lateral', [0.001, 0.01, 0.03])
+def test_planar_walking_is_optimal_from_3d_seeds(lateral):
+    from pedestrian_node.gait.ip_problem import planar_guess
+    req = Request('ground')
+    prob = problem(req.structure)
+    p = prob.parameter_vector(req.platform)
+    sol = prob.solve(p, planar_guess(speed=0.35, lateral=lateral))
+    assert sol.success
+    assert sol.summary['step_width'] < 1e-6
+    assert sol.summary['cost_of_transport'] == pytest.approx(PLANAR_COT, abs=1e-4)
+
+
+def stride_residual(sol):
+    """Re-simulate the stride; return |state after it - start shifted by D| per component."""
+    traj = trajectory(sol)
+    steps, xf2, zf2, stride = unpack(sol.w)
+    p = sol.parameters
+    plat = np.array([p['k'], p['b'], p['mu']])
+    s_end = traj['steps'][1]['state'][-1]
+    s_po, _ = BIPED['impulse'](s_end, np.array([xf2, zf2]), plat, steps[1]['I'])
+    foot = np.array([stride, 0.0])
+    i_hs = BIPED['heel_strike'](s_po, foot, plat)
+    s_hs = np.asarray(BIPED['impulse'](s_po, foot, plat, i_hs)[0]).ravel()
+    start = np.asarray(steps[0]['s0'])
+    return np.abs(s_hs[:8] - np.concatenate([[start[0] + stride], start[1:8]]))
+
+
+def test_periodicity_residual(treadmill, shaky_bridge):
+    # treadmill: the body's state closes; the platform's motion is prescribed (its
+    # RK4 discretisation error, ~1e-7, is not a periodicity residual of the gait)
+    assert stride_residual(treadmill)[:6].max() <= 1e-8
+    # bridge: body and deck state are both periodic by constraint
+    assert stride_residual(shaky_bridge).max() <= 1e-8
+
+
+def test_results_converge_with_the_mesh():
+    coarse = optimize(Request('treadmill', speed=0.4, stride_frequency=0.5, amplitude=0.03,
+                              intervals=20))
+    fine = optimize(Request('treadmill', speed=0.4, stride_frequency=0.5, amplitude=0.03,
+                            intervals=40), guess=coarse.w)
+    change = abs(fine.summary['cost_of_transport'] - coarse.summary['cost_of_transport'])
+    assert coarse.success and fine.success
+    assert change < 1e-5, change
+
+
+def test_treadmill_oscillation_lowers_the_cost(treadmill):
+    still = optimize(Request('treadmill', speed=0.4, stride_frequency=0.4, amplitude=0.0))
+    assert treadmill.success and still.success
+    assert treadmill.summary['cost_of_transport'] < still.summary['cost_of_transport'] - 1e-3
+    assert treadmill.summary['platform_amplitude'] == pytest.approx(0.03, rel=1e-8)
+    assert treadmill.summary['step_width'] > 0.1           # paper: step width is large
+
+
+def test_treadmill_leg_work_balances_the_platform_work(treadmill):
+    """Over a stride the body's energy returns: legs' net work = - platform's work on it.
+
+    Paper fig. S13 reports equal positive and negative leg work on the
+    shaken treadmill; that holds exactly only if the platform does no net
+    work on the body.  Here both sides are measured.
+    """
+    traj = trajectory(treadmill, samples_per_interval=8)
+    platform_work = 0.0
+    for st in traj['steps']:
+        s, f, t = st['state'], st['force'], st['t']
+        r_z = s[:, 2] - st['foot'][1] - s[:, 6]
+        power = f * r_z * s[:, 7]          # leg force on the body, times the foot's velocity
+        platform_work += np.trapezoid(power, t)
+    for i, st in enumerate(traj['steps']):   # impulses: I e_z zpd at the transition
+        s = st['state'][-1]
+        for foot, mag in ((st['foot'], st['push_off']),
+                          (traj['steps'][(i + 1) % 2]['foot'] + [traj['stride_length'] * i, 0],
+                           st['heel_strike'])):
+            r = np.array([s[0] - foot[0], s[1], s[2] - foot[1] - s[6]])
+            platform_work += mag * r[2] / np.linalg.norm(r) * s[7]
+    net_leg = treadmill.summary['net_leg_work']
+    assert net_leg + platform_work == pytest.approx(0.0, abs=2e-5)
+
+
+def test_bridge_net_leg_work_equals_damper_dissipation(shaky_bridge):
+    """Over a periodic stride the legs replace exactly what the deck's damper dissipates.
+
+    The deck stores far more energy than it loses per stride, so RK4's energy
+    error shows at 30 intervals per step (1.6e-4 relative); at 120 it is gone.
+    """
+    req = Request('bridge', pedestrians=1000, damping_scale=0.4, intervals=120)
+    fine = optimize(req, guess=shaky_bridge.w)
+    sm = fine.summary
+    assert fine.success and sm['platform_amplitude'] > 0.05
+    assert sm['net_leg_work'] > 0
+    assert sm['net_leg_work'] == pytest.approx(sm['damper_dissipation'], rel=1e-5)
+    coarse = shaky_bridge.summary
+    assert coarse['net_leg_work'] == pytest.approx(coarse['damper_dissipation'], rel=1e-3)
+
+
+def test_bridge_oscillation_beats_planar_where_the_paper_says(shaky_bridge, planar):
+    assert shaky_bridge.summary['cost_of_transport'] < planar.summary['cost_of_transport']
+    one = optimize(Request('bridge', pedestrians=1, damping_scale=0.0))    # 0x: even one
+    assert one.summary['platform_amplitude'] > 0.01
+    assert one.summary['cost_of_transport'] < PLANAR_COT - 1e-3
+    few = optimize(Request('bridge', pedestrians=50))                      # 1x, small crowd
+    assert few.summary['platform_amplitude'] < 1e-6
+    assert few.summary['cost_of_transport'] == pytest.approx(PLANAR_COT, abs=1e-4)
+
+
+def test_gait_file_round_trip(treadmill, tmp_path):
+    path = gaitfile.save(treadmill, tmp_path / 'g.json',
+                         Request('treadmill', speed=0.4, stride_frequency=0.4, amplitude=0.03))
+    back = gaitfile.load(path)
+    assert np.array_equal(back.w, treadmill.w)
+    assert back.summary == json.loads(json.dumps(treadmill.summary))
+    doc = json.loads(path.read_text())
+    assert doc['version'] == gaitfile.VERSION and len(doc['steps']) == 2
+    assert doc['steps'][0]['heel_strike'] > 0
+    doc['version'] = 99
+    (tmp_path / 'v99.json').write_text(json.dumps(doc))
+    with pytest.raises(gaitfile.GaitFileError, match='version 99'):
+        gaitfile.load(tmp_path / 'v99.json')
+    (tmp_path / 'junk.json').write_text('{"format": "other"}')
+    with pytest.raises(gaitfile.GaitFileError, match='not a crowdbridge-gait'):
+        gaitfile.load(tmp_path / 'junk.json')
+
+
+@pytest.mark.parametrize('kw', [dict(speed=-0.4), dict(stride_frequency=0.0),
+                                dict(amplitude=-0.1), dict(pedestrians=-5),
+                                dict(damping_scale=-1)])
+def test_bad_requests(kw):
+    with pytest.raises(GaitError):
+        Request('bridge', **kw)
+
+
+def test_platform_constants():
+    assert Platform.treadmill(2 * math.pi * 0.4).k == pytest.approx((2 * math.pi * 0.4) ** 2)
