@@ -91,7 +91,9 @@ def test_recording_reads_back_with_rosbags_and_mcap_ros2(domain, tmp_path):
         summary = rd.get_summary()
         assert {s.encoding for s in summary.schemas.values()} == {'ros2msg'}
         assert {c.message_encoding for c in summary.channels.values()} == {'cdr'}
-        assert all('offered_qos_profiles' in c.metadata for c in summary.channels.values())
+        for c in summary.channels.values():
+            assert set(c.metadata) == {'offered_qos_profiles', 'topic_type_hash'}
+            assert c.metadata['topic_type_hash'].startswith('RIHS01_')
         assert {ci.compression for ci in summary.chunk_indexes} == {'zstd'}
         assert any(m.name == 'rosbag2' for m in rd.iter_metadata())
 
@@ -176,3 +178,40 @@ def test_a_crowd_that_builds_up_joins_on_schedule(domain, tmp_path):
             for st in reader.deserialize(raw, conn.msgtype).status:
                 joined[st.message] += 1
     assert joined['joined'] == 6 and joined['left'] == 6 and joined['finished'] == 1
+
+
+def test_recorded_definitions_and_hashes_are_the_message_classes_own(domain):
+    """rosbags' Jazzy definitions must match the rclpy classes on the wire, field by field."""
+    import rclpy
+    from rosbags.typesys import Stores, get_typestore
+
+    from bridge_node import protocol
+    store = get_typestore(Stores.ROS2_JAZZY)
+
+    def fields_of(type_name):            # 'pkg/msg/Name' -> {field: type} from rclpy
+        return protocol.message_class(type_name).get_fields_and_field_types()
+
+    def check(type_name, seen):
+        if type_name in seen:
+            return
+        seen.add(type_name)
+        rclpy_fields = fields_of(type_name)
+        rosbags_fields = store.fielddefs[type_name][1]
+        assert [f[0] for f in rosbags_fields] == list(rclpy_fields), type_name
+        for spec in rclpy_fields.values():
+            inner = spec.removeprefix('sequence<').rstrip('>')
+            if '/' in inner:
+                check(inner.replace('/', '/msg/', 1), seen)
+
+    rclpy.init()
+    try:
+        node = rclpy.create_node('hash_probe')
+        for topic in protocol.TOPICS:
+            check(topic.type, set())
+            pub = node.create_publisher(protocol.message_class(topic.type), topic.name, 1)
+            info = node.get_publishers_info_by_topic(topic.name)
+            ours = [i for i in info if i.node_name == 'hash_probe']
+            assert str(ours[0].topic_type_hash) == store.hash_rihs01(topic.type), topic.type
+            node.destroy_publisher(pub)
+    finally:
+        rclpy.try_shutdown()

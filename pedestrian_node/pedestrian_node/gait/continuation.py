@@ -20,7 +20,7 @@ def _pass(requests, start_w):
     for req in requests:
         sol = optimize(req, guess=w) if w is not None else optimize(req)
         if not sol.success and w is not None:       # lost the branch: reseed
-            cold = optimize(req, max_seeds=6)
+            cold = optimize(req, max_seeds=3)
             if cold.success:
                 sol = cold
         out.append(sol)

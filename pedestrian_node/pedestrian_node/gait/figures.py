@@ -7,6 +7,7 @@ called with ``(done, total)`` after each curve.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -29,7 +30,7 @@ PAPER = {
     's6': ['minimum step width 0.15: oscillating for all crowd sizes',
            'large N: same as without the constraint'],
 }
-CROWD_SIZES = (1, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1500, 2000)
+CROWD_SIZES = (1, 2, 5, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1500, 2000)
 OSCILLATING = 1e-3   # platform amplitude (leg lengths) above which a gait shakes the deck
 
 
@@ -81,10 +82,11 @@ def _cached(key, make):
     return _CACHE[key]
 
 
-def _oscillating_seed(n, damping, stiffness, min_width=0.0):
+def _oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30):
     """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping."""
-    base = dict(pedestrians=n, stiffness_scale=stiffness, min_step_width=min_width)
-    sol = _cached(('undamped', n, stiffness, min_width),
+    base = dict(pedestrians=n, stiffness_scale=stiffness, min_step_width=min_width,
+                intervals=intervals)
+    sol = _cached(('undamped', n, stiffness, min_width, intervals),
                   lambda: optimize(Request('bridge', damping_scale=0.0, **base)))
     for d in np.linspace(0.0, damping, 6)[1:]:
         nxt = optimize(Request('bridge', damping_scale=float(d), **base), guess=sol.w)
@@ -93,17 +95,20 @@ def _oscillating_seed(n, damping, stiffness, min_width=0.0):
     return sol
 
 
-def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=None):
+def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=None,
+                  intervals=30):
     """Cost and deck amplitude vs crowd size, one curve per (damping, stiffness)."""
     rows = []
     for n_done, (damping, stiffness) in enumerate(curves):
         reqs = [Request('bridge', pedestrians=n, damping_scale=damping,
-                        stiffness_scale=stiffness, min_step_width=min_width) for n in sizes]
+                        stiffness_scale=stiffness, min_step_width=min_width,
+                        intervals=intervals) for n in sizes]
         # The planar optimum pushes no lateral force: the same for every deck.
-        low = (_cached('planar', lambda: optimize(Request('bridge', pedestrians=1)))
+        low = (_cached(('planar', intervals), functools.partial(optimize, reqs[0]))
                if min_width == 0 else optimize(reqs[0]))
-        high = _oscillating_seed(sizes[-1], damping, stiffness, min_width)
+        high = _oscillating_seed(sizes[-1], damping, stiffness, min_width, intervals)
         best, fwd, bwd = _both_ways(reqs, low.w, high.w, pool)
+        _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals)
         for s, f, b, n in zip(best, fwd, bwd, sizes, strict=True):
             r = row(s, pedestrians=n, damping_scale=damping, stiffness_scale=stiffness,
                     min_step_width=min_width)
@@ -113,6 +118,30 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
         if progress:
             progress(n_done + 1, len(curves))
     return rows
+
+
+def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals):
+    """Keep the oscillating branch below the first oscillating grid point.
+
+    Continuation in N loses the oscillating branch near the crossing (the
+    planar optimum attracts IPOPT there).  Walking down from the first
+    oscillating point, each lower point is seeded by damping continuation at
+    its own N; the branch found there replaces the backward pass's value, and
+    the best if it is lower.  Stops where no oscillating branch is found.
+    """
+    osc = [s.summary['platform_amplitude'] > OSCILLATING for s in best]
+    if not any(osc) or osc[0]:
+        return
+    i = osc.index(True) - 1
+    while i >= 0:
+        seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals)
+        if not (seed.success and seed.summary['platform_amplitude'] > OSCILLATING):
+            return
+        bwd[i] = seed
+        best[i] = pick(best[i], seed)
+        if best[i] is not seed:
+            return
+        i -= 1
 
 
 def critical_crowd_size(rows, damping, stiffness):

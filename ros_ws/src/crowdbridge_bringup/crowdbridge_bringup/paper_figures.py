@@ -68,7 +68,7 @@ def _plot_bridge(name, rows, path):
         if paper and math.isfinite(paper):
             ax2.axvline(paper, color=line.get_color(), ls=':', lw=1)
     for ax in (ax1, ax2):
-        ax.set_xscale('symlog', linthresh=10)
+        ax.set_xscale('log')
         ax.set_xlabel('crowd size N (lumped, in step)')
         ax.grid(alpha=0.3)
     ax1.set_ylabel('cost of transport (non-dim)')

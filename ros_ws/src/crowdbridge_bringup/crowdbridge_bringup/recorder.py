@@ -24,6 +24,7 @@ import struct
 import sys
 import tempfile
 import time
+from io import BytesIO
 from pathlib import Path
 
 import rclpy
@@ -41,6 +42,8 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+from rosbags.rosbag2.storage_mcap import Channel as McapChannel
+from rosbags.rosbag2.storage_mcap import McapWriter, write_channel, write_string
 from rosbags.typesys import Stores, get_typestore
 
 from bridge_node import protocol
@@ -95,22 +98,49 @@ def check_output(directory: Path) -> None:
                             f'{exc.strerror}') from None
 
 
+class Rosbag2McapStorage(McapWriter):
+    """rosbags' MCAP storage, as rosbag2 (Jazzy) lays it out.
+
+    Two differences from rosbags 0.11.9 (pinned): the file is
+    ``<dir>/<dir>_0.mcap``, and each channel's metadata carries
+    ``topic_type_hash`` (RIHS01) beside ``offered_qos_profiles``.
+    """
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        super().__init__(path, compression)
+        target = bag_file(path)
+        self.path.rename(target)          # the file is open: the handle stays valid
+        self.path = target
+
+    def add_connection(self, connection, offered_qos_profiles: str) -> None:
+        metadata = BytesIO()
+        for key, value in (('offered_qos_profiles', offered_qos_profiles),
+                           ('topic_type_hash', connection.digest)):
+            write_string(metadata, key)
+            write_string(metadata, value)
+        self.channels.append(McapChannel(
+            connection.id, connection.msgtype, connection.topic,
+            connection.ext.serialization_format, metadata.getvalue()))
+        self.channel_stats[connection.id] = 0
+        write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+
+class Rosbag2Writer(Writer):
+    """rosbags' rosbag2 writer with :class:`Rosbag2McapStorage`."""
+
+    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: Rosbag2McapStorage}
+
+
 class BagWriter:
     """A rosbag2 MCAP writer for the co-simulation topics (rosbags underneath)."""
 
     def __init__(self, directory: Path, topics=None):
         check_output(directory)
         self.directory = directory
-        self.writer = Writer(directory, version=Writer.VERSION_LATEST,
-                             storage_plugin=StoragePlugin.MCAP)
+        self.writer = Rosbag2Writer(directory, version=Writer.VERSION_LATEST,
+                                    storage_plugin=StoragePlugin.MCAP)
         self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
-        # rosbags names the file <dir>.mcap; rosbag2 names it <dir>_0.mcap.
-        # The file is open, so renaming it keeps the handle valid.
-        storage = self.writer.storage
-        target = bag_file(directory)
-        storage.path.rename(target)
-        storage.path = target
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
         for topic in topics or [t for t in protocol.TOPICS if t.recorded]:
