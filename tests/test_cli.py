@@ -116,7 +116,8 @@ def test_optimize_json_has_the_documented_keys_and_saves_a_gait(tmp_path):
      'amplitude must be >= 0'),
     (['treadmill', '--speed', '0.4'], 'needs --speed and --stride-frequency'),
     (['bridge', '--pedestrians', '-3'], 'pedestrians must be > 0'),
-    (['planar', '--force-parameterised'], 'not available yet'),
+    (['treadmill', '--speed', '0.4', '--stride-frequency', '0.3', '--amplitude', '0.03',
+      '--force-parameterised', '--save', 'x.json'], '--save does not take'),
 ])
 def test_bad_optimize_requests(args, message):
     r = run_crowdbridge('optimize', *args, timeout=60)

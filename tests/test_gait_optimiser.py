@@ -181,3 +181,31 @@ def test_bad_requests(kw):
 
 def test_platform_constants():
     assert Platform.treadmill(2 * math.pi * 0.4).k == pytest.approx((2 * math.pi * 0.4) ** 2)
+
+
+@pytest.mark.parametrize('kind', ['treadmill', 'bridge'])
+def test_force_parameterised_gait_rediscovers_inverted_pendulum_walking(kind, shaky_bridge):
+    from pedestrian_node.gait.optimize import optimize_force_parameterised
+    if kind == 'treadmill':
+        req = Request('treadmill', speed=0.4, stride_frequency=0.3, amplitude=0.03)
+        sol = optimize_force_parameterised(req)
+    else:
+        req = Request('bridge', pedestrians=1000, damping_scale=0.4)
+        sol = optimize_force_parameterised(req, shaky_bridge)
+    sm = sol.summary
+    assert sol.success, sol.status
+    assert sol.problem.structure.segments >= 14
+    # the leg stays within 1 % of full length for most of stance (paper figs S1, S7) ...
+    assert sm['fraction_near_full_length'] > 0.9 and sm['min_leg_length'] <= 1.0
+    # ... and the force never leaves its bounds
+    assert 0.0 <= sm['max_leg_force'] <= 4.0 + 1e-9
+    p = sol.problem.parameter_vector(req.platform, req.amplitude, req.speed or 0.0,
+                                     req.stride_frequency or 0.0)
+    for step in sol.problem.profile(sol.w, p):
+        f, n = step['force'], len(step['force'])
+        ends = np.concatenate([f[: n // 14], f[-(n // 14):]])
+        # the force peaks at the step-to-step transitions ...
+        assert ends.max() > f[n // 4: 3 * n // 4].max()
+        # ... and the leg works only there: mid-stance power is a small fraction of the peak
+        power = np.abs(step['power'])
+        assert power[n // 4: 3 * n // 4].max() < 0.2 * power.max()

@@ -27,11 +27,22 @@ PAPER = {
     '3cd': ['0.5x damping: non-monotonic in stiffness,', 'cost lowest near 1.25x stiffness',
             'higher stiffness, lower amplitude'],
     's4': ['0x damping: oscillating optimal even for one pedestrian'],
+    's1': ['force-parameterised, treadmill A = 0.03, f = 0.3, v = 0.4:',
+           'leg nearly at full length most of stance (IP walking);',
+           'work only in brief heel-strike / push-off force peaks'],
+    's7': ['force-parameterised on the bridge: IP-like walking again'],
     's6': ['minimum step width 0.15: oscillating for all crowd sizes',
            'large N: same as without the constraint'],
 }
 CROWD_SIZES = (1, 2, 5, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1500, 2000)
-OSCILLATING = 1e-3   # platform amplitude (leg lengths) above which a gait shakes the deck
+# A gait shakes the deck if it pushes sideways: step width above this (leg lengths).
+# Not the deck amplitude: at 0x damping a planar walker beside a freely swinging
+# deck is a periodic solution of any amplitude, at exactly the planar cost.
+OSCILLATING = 1e-3
+
+
+def shakes(summary) -> bool:
+    return summary['step_width'] > OSCILLATING
 
 
 def row(sol, **swept):
@@ -121,27 +132,27 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
 
 
 def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals):
-    """Keep the oscillating branch below the first oscillating grid point.
+    """Keep the oscillating branch below the oscillating grid points.
 
     Continuation in N loses the oscillating branch near the crossing (the
-    planar optimum attracts IPOPT there).  Walking down from the first
-    oscillating point, each lower point is seeded by damping continuation at
-    its own N; the branch found there replaces the backward pass's value, and
-    the best if it is lower.  Stops where no oscillating branch is found.
+    planar optimum attracts IPOPT there).  Walking down from the largest N,
+    each planar point that has an oscillating point above it is seeded by
+    damping continuation at its own N; the branch found there replaces the
+    backward pass's value, and the best if it is lower.  The walk stops at
+    the first point where the oscillating branch does not exist or loses.
     """
-    osc = [s.summary['platform_amplitude'] > OSCILLATING for s in best]
-    if not any(osc) or osc[0]:
-        return
-    i = osc.index(True) - 1
-    while i >= 0:
+    osc = [shakes(s.summary) for s in best]
+    for i in range(len(sizes) - 2, -1, -1):
+        if osc[i] or not any(osc[i + 1:]):
+            continue
         seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals)
-        if not (seed.success and seed.summary['platform_amplitude'] > OSCILLATING):
-            return
+        if not (seed.success and shakes(seed.summary)):
+            break
         bwd[i] = seed
         best[i] = pick(best[i], seed)
-        if best[i] is not seed:
-            return
-        i -= 1
+        osc[i] = best[i] is seed
+        if not osc[i]:
+            break
 
 
 def critical_crowd_size(rows, damping, stiffness):
@@ -152,7 +163,7 @@ def critical_crowd_size(rows, damping, stiffness):
     """
     rs = sorted((r for r in rows if r['damping_scale'] == damping
                  and r['stiffness_scale'] == stiffness), key=lambda r: r['pedestrians'])
-    osc = [r['platform_amplitude'] > OSCILLATING for r in rs]
+    osc = [r['step_width'] > OSCILLATING for r in rs]
     if not any(osc):
         return math.nan
     first = osc.index(True)
@@ -169,7 +180,42 @@ def critical_crowd_size(rows, damping, stiffness):
     return float(hi['pedestrians'])
 
 
+def force_profile(req: Request, seed=None, samples: int = 4):
+    """Leg force, length and power over a stride of the force-parameterised optimum."""
+    from .optimize import optimize_force_parameterised
+    sol = optimize_force_parameterised(req, seed)
+    prob = sol.problem
+    p = prob.parameter_vector(req.platform, req.amplitude, req.speed or 0.0,
+                              req.stride_frequency or 0.0, req.min_step_width)
+    rows = []
+    for i, st in enumerate(prob.profile(sol.w, p, samples=samples)):
+        for t, f, ln, pw in zip(st['t'], st['force'], st['length'], st['power'], strict=True):
+            rows.append({'step': i + 1, 't': float(t), 'leg_force': float(f),
+                         'leg_length': float(ln), 'leg_power': float(pw)})
+    summary = {k: v for k, v in sol.summary.items() if k != 'cost_terms'}
+    summary.update({'status': sol.status, 'success': sol.success})
+    return rows, summary
+
+
+def _figure_s1(pool=None, progress=None):
+    rows, summary = force_profile(Request('treadmill', speed=0.4, stride_frequency=0.3,
+                                          amplitude=0.03))
+    if progress:
+        progress(1, 1)
+    return [dict(r, **{f'gait_{k}': v for k, v in summary.items()}) for r in rows]
+
+
+def _figure_s7(pool=None, progress=None):
+    seed = _oscillating_seed(1000, 0.4, 1.0)
+    rows, summary = force_profile(Request('bridge', pedestrians=1000, damping_scale=0.4), seed)
+    if progress:
+        progress(1, 1)
+    return [dict(r, **{f'gait_{k}': v for k, v in summary.items()}) for r in rows]
+
+
 FIGURES = {
+    's1': _figure_s1,
+    's7': _figure_s7,
     '2a': lambda pool=None, progress=None: figure_2a(pool=pool, progress=progress),
     '3ab': lambda pool=None, progress=None: bridge_curves(
         [(d, 1.0) for d in (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)], pool=pool, progress=progress),

@@ -107,6 +107,28 @@ def seeds(req: Request, lateral=(0.0, 0.03, -0.03, 0.1)):
     return out
 
 
+_FORCE_PROBLEMS: dict = {}
+
+
+def optimize_force_parameterised(req: Request, ip_seed: Solution | None = None,
+                                 segments: int = 14) -> Solution:
+    """The force-parameterised optimum for ``req``, seeded from the IP optimum."""
+    from .force_problem import ForceGaitProblem, ForceStructure
+    st = req.structure
+    fs = ForceStructure(st.kind, st.fixed_speed, st.fixed_stride_frequency, st.min_step_width,
+                        segments=segments)
+    if fs not in _FORCE_PROBLEMS:
+        _FORCE_PROBLEMS[fs] = ForceGaitProblem(fs)
+    prob = _FORCE_PROBLEMS[fs]
+    ip = ip_seed if ip_seed is not None else optimize(req)
+    p = prob.parameter_vector(req.platform, req.amplitude, req.speed or 0.0,
+                              req.stride_frequency or 0.0, req.min_step_width)
+    sol = prob.solve(p, prob.seed_from_ip(ip))
+    sol.summary['ip_cost_of_transport'] = ip.summary['cost_of_transport']
+    sol.problem = prob
+    return sol
+
+
 def optimize(req: Request, guess: np.ndarray | None = None, max_seeds: int | None = None
              ) -> Solution:
     """The optimal gait for ``req``: from ``guess`` if given, else the best of the seeds."""

@@ -34,22 +34,23 @@ def add_parsers(sub, float_type):
     opt.add_argument('--min-step-width', type=float_type, default=0.0)
     opt.add_argument('--intervals', type=int, default=30, help='RK4 intervals per step')
     opt.add_argument('--force-parameterised', action='store_true',
-                     help='piecewise-linear leg force instead of IP stance (not available yet)')
+                     help='piecewise-linear leg force (14 segments per step, 0 <= F <= 4, '
+                          'leg length <= 1) instead of the IP gait; seeded from the IP optimum')
     opt.add_argument('--save', type=Path, help='write the gait file (JSON) here')
     opt.add_argument('--json', action='store_true', help='print one JSON object')
 
     fig = sub.add_parser('figure', help="run the sweep behind one of the paper's figures")
-    fig.add_argument('name', choices=['2a', '3ab', '3cd', 's4', 's6'])
+    fig.add_argument('name', choices=['2a', '3ab', '3cd', 's1', 's4', 's6', 's7'])
     fig.add_argument('--out', type=Path, default=Path('runs/figures'))
 
 
 def cmd_optimize(args) -> int:
     from pedestrian_node.gait import gaitfile
     from pedestrian_node.gait.ip_problem import GaitError
-    from pedestrian_node.gait.optimize import Request, optimize
-    if args.force_parameterised:
-        raise GaitError('the force-parameterised gait is not available yet '
-                        '(only the inverted-pendulum gait is)')
+    from pedestrian_node.gait.optimize import Request, optimize, optimize_force_parameterised
+    if args.force_parameterised and args.save is not None:
+        raise GaitError('gait files hold inverted-pendulum gaits; --save does not take '
+                        '--force-parameterised')
     if args.save is not None and args.save.exists():
         raise GaitError(f'{args.save} exists already; not overwriting a gait file')
     req = Request(KIND[args.problem], speed=args.speed, stride_frequency=args.stride_frequency,
@@ -58,11 +59,22 @@ def cmd_optimize(args) -> int:
                   min_step_width=args.min_step_width, intervals=args.intervals)
     if args.problem != 'treadmill' and args.amplitude:
         raise GaitError('--amplitude is for the treadmill problem')
-    sol = optimize(req)
-    sm = sol.summary
-    out = {k: sm[k] for k in ('cost_of_transport', 'speed', 'stride_frequency', 'step_length',
-                              'step_width', 'platform_amplitude', 'phase', 'cost_terms',
-                              'push_off_work', 'heel_strike_work', 'net_leg_work')}
+    if args.force_parameterised:
+        sol = optimize_force_parameterised(req)
+        sm = sol.summary
+        out = {k: sm.get(k) for k in (
+            'cost_of_transport', 'speed', 'stride_frequency', 'step_length', 'step_width',
+            'cost_terms', 'positive_work', 'negative_work', 'max_leg_force',
+            'fraction_near_full_length', 'min_leg_length', 'ip_cost_of_transport')}
+        out['gait'] = 'force-parameterised (piecewise-linear leg force, 14 segments per step)'
+    else:
+        sol = optimize(req)
+        sm = sol.summary
+        out = {k: sm[k] for k in ('cost_of_transport', 'speed', 'stride_frequency',
+                                  'step_length', 'step_width', 'platform_amplitude', 'phase',
+                                  'cost_terms', 'push_off_work', 'heel_strike_work',
+                                  'net_leg_work')}
+        out['gait'] = 'inverted pendulum with impulsive push-off and heel-strike'
     out.update({'solver_status': sol.status, 'iterations': sol.iterations,
                 'solve_seconds': sol.solve_seconds, 'units': UNITS_NOTE,
                 'problem': args.problem})
@@ -86,7 +98,7 @@ def cmd_optimize(args) -> int:
                     print(f'{"  " + kk:>22}: {vv:.6g}')
             elif isinstance(v, float):
                 print(f'{k:>22}: {v:.6g}')
-            elif k not in ('units', 'problem'):
+            elif k not in ('units', 'problem') and v is not None:
                 print(f'{k:>22}: {v}')
         if args.save:
             print(f'{"gait file":>22}: {args.save}')

@@ -23,7 +23,40 @@ def _statement_box(ax, name):
 def plot(name, rows, path):
     if name == '2a':
         return _plot_2a(rows, path)
+    if name in ('s1', 's7'):
+        return _plot_force(name, rows, path)
     return _plot_bridge(name, rows, path)
+
+
+def _plot_force(name, rows, path):
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for step in (1, 2):
+        rs = [r for r in rows if r['step'] == step]
+        t = [r['t'] for r in rs]
+        axes[0].plot(t, [r['leg_force'] for r in rs], color=f'C{step - 1}', label=f'step {step}')
+        axes[1].plot(t, [r['leg_length'] for r in rs], color=f'C{step - 1}')
+        axes[2].plot(t, [r['leg_power'] for r in rs], color=f'C{step - 1}')
+    axes[0].set_ylabel('leg force [m g]')
+    axes[0].legend(fontsize=8)
+    axes[1].set_ylabel('leg length [l_max]')
+    axes[1].set_ylim(min(0.95, min(r['leg_length'] for r in rows) - 0.005), 1.002)
+    axes[2].set_ylabel('leg power')
+    axes[2].set_xlabel('time in the stride (non-dim)')
+    g = {k[5:]: v for k, v in rows[0].items() if k.startswith('gait_')}
+    fig.suptitle(f"Fig. {name.upper()}: force-parameterised optimum, cost of transport "
+                 f"{g['cost_of_transport']:.4f} (IP gait {g['ip_cost_of_transport']:.4f})")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    _statement_box(axes[0], name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    notes = {'findings': [
+        f"{name}: {g['status']}; cost of transport {g['cost_of_transport']:.4f} "
+        f"(IP {g['ip_cost_of_transport']:.4f}); leg within 1 % of full length for "
+        f"{g['fraction_near_full_length']:.0%} of stance (shortest {g['min_leg_length']:.4f}); "
+        f"peak force {g['max_leg_force']:.2f}"], 'gait': g}
+    return path, notes
 
 
 def _plot_2a(rows, path):

@@ -1,0 +1,327 @@
+"""The force-parameterised gait (paper appendix A3, figures S1 and S7).
+
+Instead of holding the leg at full length, the leg force is a free,
+piecewise-linear function of time: ``segments`` linear pieces per step
+(>= 14), node values ``0 <= F <= 4``.  The leg length is only bounded,
+``l <= 1``, checked at every RK4 node (``substeps`` per segment, >= 3).
+There are no impulses: at the step-to-step transition the body's velocity
+is continuous and the new leg takes over.  Stance work is the integral of
+the positive and negative parts of the leg power ``P = F l'``:
+
+    W_pos = int max(P, 0) dt,   W_neg = int min(P, 0) dt
+
+**[choice]** The positive and negative parts are exact and smooth for
+IPOPT through slack variables: at every RK node ``P = p+ - p-`` with
+``p+, p- >= 0``, and the works are trapezoidal quadratures of ``p+`` and
+``p-``; since both cost, one of them is 0 at the optimum.  (A smoothed
+``max(P, 0)`` was tried first: its curvature at ``P = 0``, exactly where a
+straight-leg gait lives, stalled IPOPT.)  If the optimiser rediscovers inverted-pendulum
+walking, the leg stays near full length with zero power for most of stance,
+and the work concentrates in brief force peaks at the transitions (the
+paper's "impulse-like" push-off and heel-strike).
+
+The decision vector shares its first layout with the IP problem's (per step
+``s0``, ``T``), so an IP optimum seeds it: its force profile, sampled at
+the nodes, is the initial guess.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from . import cost as metabolic
+from .ip_problem import KINDS, NS, GaitError, Solution, trajectory
+from .units import Platform
+
+F_MAX = 4.0
+
+
+@dataclass(frozen=True)
+class ForceStructure:
+    """What a built force-parameterised problem fixes."""
+
+    kind: str = 'treadmill'
+    fixed_speed: bool = True
+    fixed_stride_frequency: bool = True
+    min_step_width: bool = False
+    segments: int = 14
+    substeps: int = 3
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise GaitError(f'unknown platform {self.kind!r}; known: {", ".join(KINDS)}')
+        if self.segments < 14:
+            raise GaitError('the force-parameterised gait needs >= 14 segments per step')
+        if self.substeps < 3:
+            raise GaitError('check the leg length at >= 3 points per segment')
+        if self.kind == 'treadmill' and not self.fixed_stride_frequency:
+            raise GaitError('on the treadmill the stride frequency is the platform frequency')
+
+
+def _rhs(s, force, foot, plat):
+    """State: x y z vx vy vz zp zpd J W+ W-."""
+    k, b, mu = plat[0], plat[1], plat[2]
+    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+    e = r / ca.norm_2(r)
+    zpdd = -b * s[7] - k * s[6] - mu * force * e[2]
+    acc = force * e - ca.vertcat(0, 1, 0)
+    return ca.vertcat(s[3:6], acc, s[7], zpdd, force, 0, 0)
+
+
+def _power(s, force, foot):
+    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+    v_rel = ca.vertcat(s[3], s[4], s[5] - s[7])
+    return force * ca.dot(v_rel, r) / ca.norm_2(r)
+
+
+class ForceGaitProblem:
+    """The NLP of one force-parameterised structure, solved with parameters."""
+
+    PARAMS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width',
+              'straight_leg_weight')
+
+    def __init__(self, structure: ForceStructure, ipopt_options: dict | None = None):
+        self.structure = st = structure
+        t0 = time.perf_counter()
+        m = st.segments
+        per_step = NS + 1 + (m + 1)
+        self.per_step = per_step
+        nodes = m * st.substeps + 1                  # power nodes per step
+        self.power_nodes = nodes
+        nw = 2 * per_step + 3 + 4 * nodes            # + p+ and p- per node and step
+        w = ca.SX.sym('w', nw)
+        slack0 = 2 * per_step + 3
+        p = ca.SX.sym('p', len(self.PARAMS))
+        par = dict(zip(self.PARAMS, ca.vertsplit(p), strict=True))
+        plat = ca.vertcat(par['k'], par['b'], par['mu'])
+        xf2, zf2, stride = w[2 * per_step], w[2 * per_step + 1], w[2 * per_step + 2]
+        feet = [ca.vertcat(0, 0), ca.vertcat(xf2, zf2)]
+        g, lbg, ubg = [], [], []
+
+        def constrain(expr, lo, hi):
+            g.append(expr)
+            lbg.extend([lo] * expr.shape[0])
+            ubg.extend([hi] * expr.shape[0])
+
+        s_sym = ca.SX.sym('s', 11)
+        f_sym = ca.SX.sym('f')
+        foot_sym = ca.SX.sym('foot', 2)
+        plat_sym = ca.SX.sym('plat', 3)
+        dt_sym = ca.SX.sym('dt')
+        df_sym = ca.SX.sym('df')   # force slope over the substep
+
+        def rhs(s, f):
+            return _rhs(s, f, foot_sym, plat_sym)
+
+        k1 = rhs(s_sym, f_sym)
+        k2 = rhs(s_sym + dt_sym / 2 * k1, f_sym + df_sym / 2)
+        k3 = rhs(s_sym + dt_sym / 2 * k2, f_sym + df_sym / 2)
+        k4 = rhs(s_sym + dt_sym * k3, f_sym + df_sym)
+        rk4 = ca.Function('rk4f', [s_sym, f_sym, df_sym, foot_sym, plat_sym, dt_sym],
+                          [s_sym + dt_sym / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        self._rk4 = rk4
+
+        totals = {'J': 0, 'Wp': 0, 'Wn': 0, 'swing': 0}
+        lengths, steps = [], []
+        for i in range(2):
+            o = i * per_step
+            s0, t_step = w[o:o + NS], w[o + NS]
+            forces = w[o + NS + 1:o + per_step]
+            steps.append((s0, t_step, forces))
+        for i, (s0, t_step, forces) in enumerate(steps):
+            foot = feet[i]
+            s = ca.vertcat(s0, 0, 0, 0)
+            h = t_step / (m * st.substeps)
+            pos = w[slack0 + 2 * i * nodes:slack0 + (2 * i + 1) * nodes]
+            neg = w[slack0 + (2 * i + 1) * nodes:slack0 + (2 * i + 2) * nodes]
+            powers = []
+            for j in range(m):
+                for q in range(st.substeps):
+                    f0 = forces[j] + (forces[j + 1] - forces[j]) * q / st.substeps
+                    df = (forces[j + 1] - forces[j]) / st.substeps
+                    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+                    lengths.append(ca.dot(r, r))
+                    powers.append(_power(s, f0, foot))
+                    s = rk4(s, f0, df, foot, plat, h)
+            r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+            lengths.append(ca.dot(r, r))
+            powers.append(_power(s, forces[m], foot))
+            # leg power = p+ - p- at every node, p+- >= 0 (bounds): exact positive and
+            # negative parts at the optimum, since both cost; trapezoidal quadrature
+            constrain(ca.vertcat(*powers) - pos + neg, 0, 0)
+            quad = np.full(nodes, 1.0)
+            quad[0] = quad[-1] = 0.5
+            totals['Wp'] += h * ca.dot(ca.DM(quad), pos)
+            totals['Wn'] -= h * ca.dot(ca.DM(quad), neg)
+            new_foot = feet[1] if i == 0 else ca.vertcat(stride, 0)
+            shift = 0 if i == 0 else stride
+            r_new = ca.vertcat(s[0] - new_foot[0], s[1], s[2] - new_foot[1] - s[6])
+            constrain(ca.dot(r_new, r_new), 0, 1)          # the new foot is within reach
+            nxt = steps[(i + 1) % 2][0]
+            target = ca.vertcat(s[0] - shift, s[1:NS])
+            rows = NS if (i == 0 or st.kind == 'bridge') else 6
+            constrain(nxt[:rows] - target[:rows], 0, 0)
+            totals['J'] += s[8]
+            totals['swing'] += metabolic.swing(stride, t_step)
+        constrain(ca.vertcat(*lengths), 0, 1)               # leg length <= 1
+        t_stride = steps[0][1] + steps[1][1]
+        s1 = steps[0][0]
+        if st.kind == 'ground':
+            constrain(ca.vertcat(s1[6], s1[7]), 0, 0)
+        elif st.kind == 'treadmill':
+            constrain(s1[6] ** 2 + s1[7] ** 2 / par['k'] - par['amplitude'] ** 2, 0, 0)
+        if st.fixed_speed:
+            constrain(stride - par['speed'] * t_stride, 0, 0)
+        if st.fixed_stride_frequency:
+            constrain(t_stride * par['stride_frequency'] - 1, 0, 0)
+        if st.min_step_width:
+            constrain(zf2 - par['min_step_width'], 0, ca.inf)
+        terms = {
+            'resting': metabolic.resting(t_stride),
+            'stance_work': metabolic.stance_work(totals['Wp'], totals['Wn']),
+            'stance_force': metabolic.stance_force(totals['J']),
+            'swing': totals['swing'],
+        }
+        cot = sum(terms.values()) / stride
+        # Homotopy term: a penalty on bent legs, reduced to 0 over successive
+        # solves (see solve_homotopy); at weight 0 the problem is the paper's.
+        bend = ca.sumsqr(1 - ca.vertcat(*lengths)) / len(lengths)
+        objective = cot + par['straight_leg_weight'] * bend
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        self.nw = nw
+        self.lbw, self.ubw = self._bounds()
+        opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
+                'ipopt.tol': 1e-8, 'ipopt.max_iter': 1500}
+        opts.update(ipopt_options or {})
+        self.solver = ca.nlpsol('force_gait', 'ipopt',
+                                {'x': w, 'p': p, 'f': objective, 'g': ca.vertcat(*g)},
+                                opts)
+        self.evaluate = ca.Function('evaluate', [w, p], [cot, *terms.values(), totals['Wp'],
+                                                         totals['Wn'], stride, t_stride])
+        self.build_seconds = time.perf_counter() - t0
+
+    def _bounds(self):
+        lo, hi = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
+        for i in range(2):
+            o = i * self.per_step
+            lo[o + 1], hi[o + 1] = 0.2, 1.0
+            lo[o + NS], hi[o + NS] = 0.2, 8.0
+            lo[o + NS + 1:o + self.per_step] = 0.0
+            hi[o + NS + 1:o + self.per_step] = F_MAX
+        o = 2 * self.per_step
+        lo[o], hi[o] = 0.0, 2.0
+        lo[o + 1], hi[o + 1] = -1.0, 1.0
+        lo[o + 2], hi[o + 2] = 0.05, 4.0
+        lo[o + 3:] = 0.0                      # p+ and p- >= 0
+        return lo, hi
+
+    def parameter_vector(self, platform: Platform, amplitude=0.0, speed=0.0,
+                         stride_frequency=0.0, min_step_width=0.0, straight_leg_weight=0.0):
+        return np.array([platform.k, platform.b, platform.mu, amplitude, speed,
+                         stride_frequency, min_step_width, straight_leg_weight], dtype=float)
+
+    def solve_homotopy(self, parameters: np.ndarray, guess: np.ndarray,
+                       weights=(10.0, 1.0, 0.1, 0.01, 0.0)) -> Solution:
+        """Solve with the straight-leg penalty stepped down to 0, warm-starting each."""
+        w, sol, total = guess, None, 0.0
+        for weight in weights:
+            p = np.array(parameters, dtype=float)
+            p[7] = weight
+            sol = self.solve(p, w)
+            total += sol.solve_seconds
+            if sol.success or weight == weights[-1]:
+                w = sol.w
+        sol.solve_seconds = total
+        return sol
+
+    def seed_from_ip(self, ip: Solution) -> np.ndarray:
+        """Initial guess from an IP optimum: its states, step times and force profile."""
+        traj = trajectory(ip)
+        m = self.structure.segments
+        w = np.zeros(self.nw)
+        for i, st in enumerate(traj['steps']):
+            o = i * self.per_step
+            w[o:o + NS] = st['state'][0][:NS]
+            t = st['t'] - st['t'][0]
+            w[o + NS] = t[-1]
+            nodes = np.linspace(0.0, t[-1], m + 1)
+            f = np.interp(nodes, t, st['force'])
+            dt = t[-1] / m
+            # the IP's impulses, spread over the first and last segment
+            prev = traj['steps'][i - 1]
+            f[0] += 2 * prev['heel_strike'] / dt
+            f[-1] += 2 * st['push_off'] / dt
+            w[o + NS + 1:o + self.per_step] = np.clip(f, 0, F_MAX)
+        o = 2 * self.per_step
+        ipw = ip.w
+        w[o:o + 3] = ipw[-3:]
+        w[o + 3:] = 1e-3
+        return w
+
+    def solve(self, parameters: np.ndarray, guess: np.ndarray) -> Solution:
+        t0 = time.perf_counter()
+        out = self.solver(x0=guess, p=parameters, lbx=self.lbw, ubx=self.ubw,
+                          lbg=self.lbg, ubg=self.ubg)
+        seconds = time.perf_counter() - t0
+        stats = self.solver.stats()
+        w = np.asarray(out['x']).ravel()
+        sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist(), strict=True)),
+                       w, stats['return_status'], bool(stats['success']),
+                       int(stats['iter_count']), seconds)
+        sol.summary = self.describe(w, parameters)
+        return sol
+
+    def profile(self, w, parameters, samples: int = 1) -> list[dict]:
+        """Leg force, length and power over each step, re-simulated."""
+        st = self.structure
+        plat = np.asarray(parameters[:3], dtype=float)
+        o2 = 2 * self.per_step
+        feet = [np.zeros(2), np.asarray(w[o2:o2 + 2])]
+        out, t0 = [], 0.0
+        for i in range(2):
+            o = i * self.per_step
+            s = np.concatenate([w[o:o + NS], [0, 0, 0]])
+            t_step = w[o + NS]
+            forces = w[o + NS + 1:o + self.per_step]
+            n_sub = st.substeps * samples
+            h = t_step / (st.segments * n_sub)
+            ts, fs, ls, ps = [], [], [], []
+            for j in range(st.segments):
+                for q in range(n_sub):
+                    f0 = forces[j] + (forces[j + 1] - forces[j]) * q / n_sub
+                    df = (forces[j + 1] - forces[j]) / n_sub
+                    r = np.array([s[0] - feet[i][0], s[1], s[2] - feet[i][1] - s[6]])
+                    v_rel = np.array([s[3], s[4], s[5] - s[7]])
+                    length = np.linalg.norm(r)
+                    ts.append(t0 + (j * n_sub + q) * h)
+                    fs.append(f0)
+                    ls.append(length)
+                    ps.append(f0 * float(v_rel @ r) / length)
+                    s = np.asarray(self._rk4(s, f0, df, feet[i], plat, h)).ravel()
+            out.append({'t': np.array(ts), 'force': np.array(fs), 'length': np.array(ls),
+                        'power': np.array(ps)})
+            t0 += t_step
+        return out
+
+    def describe(self, w, parameters) -> dict:
+        vals = [float(np.asarray(v).ravel()[0]) for v in self.evaluate(w, parameters)]
+        cot, rest, work, force, swing, wp, wn, stride, t_stride = vals
+        o2 = 2 * self.per_step
+        prof = self.profile(w, parameters)
+        lengths = np.concatenate([p['length'] for p in prof])
+        return {
+            'cost_of_transport': cot,
+            'cost_terms': {'resting': rest / stride, 'stance_work': work / stride,
+                           'stance_force': force / stride, 'swing': swing / stride},
+            'speed': stride / t_stride, 'stride_frequency': 1.0 / t_stride,
+            'stride_length': stride, 'step_length': float(w[o2]),
+            'step_width': abs(float(w[o2 + 1])),
+            'positive_work': wp, 'negative_work': wn,
+            'max_leg_force': float(max(p['force'].max() for p in prof)),
+            'fraction_near_full_length': float(np.mean(lengths > 0.99)),
+            'min_leg_length': float(lengths.min()),
+        }
