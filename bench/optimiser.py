@@ -50,16 +50,14 @@ def main():
         t0 = time.perf_counter()
         prob = IPGaitProblem(req.structure)
         build = time.perf_counter() - t0
-        p = prob.parameter_vector(req.platform, req.amplitude, req.speed or 0.0,
-                                  req.stride_frequency or 0.0, req.min_step_width)
+        p = req.parameters_for(prob)
         cold = prob.solve(p, planar_guess(speed=max(req.speed or 0.35, 0.35), lateral=0.03))
         best = optimize(req)
         if req.kind == 'bridge' and req.damping_scale < 1:   # follow the oscillating branch
             best = figures._oscillating_seed(req.pedestrians, req.damping_scale, 1.0)
         warm_req = perturbed(req)
-        pw = prob.parameter_vector(warm_req.platform, warm_req.amplitude, warm_req.speed or 0.0,
-                                   warm_req.stride_frequency or 0.0, warm_req.min_step_width)
-        warm = [prob.solve(pw, best.w) for _ in range(15)]
+        pw = warm_req.parameters_for(prob)
+        warm = [prob.solve(pw, best.w, best.lam_x, best.lam_g) for _ in range(15)]
         rows.append({
             'case': name, 'build_s': build, 'cold_s': cold.solve_seconds,
             'cold_iter': cold.iterations, 'cold_status': cold.status,

@@ -137,3 +137,28 @@ def test_failed_solve_exits_non_zero_and_writes_no_gait(tmp_path):
                         '--amplitude', '0.05', '--save', gait, timeout=300)
     assert r.returncode == 1, (r.stdout, r.stderr)
     assert 'IPOPT says' in r.stderr and not gait.exists()
+
+
+def test_gait_file_problems_are_refused_by_the_command(tmp_path):
+    missing = tmp_path / 'none.json'
+    r = run_crowdbridge('optimize', 'planar', '--from', missing, timeout=60)
+    assert r.returncode == 2 and 'cannot read gait file' in r.stderr
+    old = tmp_path / 'old.json'
+    old.write_text(json.dumps({'format': 'crowdbridge-gait', 'version': 0}))
+    r = run_crowdbridge('optimize', 'planar', '--from', old, timeout=60)
+    assert r.returncode == 2 and 'version 0' in r.stderr and r.stderr.count('\n') == 1
+    junk = tmp_path / 'junk.json'
+    junk.write_text('not json')
+    r = run_crowdbridge('optimize', 'planar', '--from', junk, timeout=60)
+    assert r.returncode == 2 and 'not a gait file' in r.stderr
+
+
+def test_optimize_warm_starts_from_a_gait_file_and_honours_fixed_stride_length(tmp_path):
+    gait = tmp_path / 'planar.json'
+    assert run_crowdbridge('optimize', 'planar', '--save', gait, timeout=300).returncode == 0
+    r = run_crowdbridge('optimize', 'planar', '--from', gait, '--stride-length', '1.1',
+                        '--json', timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out['step_length'] * 2 == pytest.approx(1.1, abs=1e-6)
+    assert out['iterations'] < 100

@@ -209,3 +209,17 @@ def test_force_parameterised_gait_rediscovers_inverted_pendulum_walking(kind, sh
         # ... and the leg works only there: mid-stance power is a small fraction of the peak
         power = np.abs(step['power'])
         assert power[n // 4: 3 * n // 4].max() < 0.2 * power.max()
+
+
+def test_shipped_gait_library_holds_optima_of_this_optimiser():
+    from pedestrian_node.gait import library
+    assert set(library.names()) == set(library.ENTRIES)
+    for name, (req, _) in library.ENTRIES.items():
+        gait = library.load(name)
+        assert gait.success, name
+        again = optimize(req, guess=gait)
+        assert again.success and again.iterations <= 10, (name, again.iterations)
+        assert again.summary['cost_of_transport'] == pytest.approx(
+            gait.summary['cost_of_transport'], abs=1e-9), name
+    with pytest.raises(gaitfile.GaitFileError, match='no gait'):
+        library.load('moonwalk')

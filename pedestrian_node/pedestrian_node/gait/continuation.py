@@ -15,17 +15,24 @@ from .ip_problem import Solution
 from .optimize import Request, optimize
 
 
-def _pass(requests, start_w):
-    out, w = [], start_w
+def _pass(requests, start):
+    """Follow ``requests`` in order from ``start`` (a Solution or a decision vector).
+
+    Each point starts from its neighbour's decision vector (primal only), then
+    from fresh seeds if that fails.  IPOPT's full warm start (multipliers too,
+    small initial barrier) was tried here and loses the oscillating bridge
+    branch across steps in N; it is kept for re-solves at fixed parameters.
+    """
+    out, prev = [], start.w if isinstance(start, Solution) else start
     for req in requests:
-        sol = optimize(req, guess=w) if w is not None else optimize(req)
-        if not sol.success and w is not None:       # lost the branch: reseed
+        sol = optimize(req, guess=prev) if prev is not None else optimize(req)
+        if not sol.success and prev is not None:       # lost the branch: reseed
             cold = optimize(req, max_seeds=3)
             if cold.success:
                 sol = cold
         out.append(sol)
         if sol.success:
-            w = sol.w
+            prev = sol.w
     return out
 
 

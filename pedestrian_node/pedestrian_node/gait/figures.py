@@ -41,7 +41,17 @@ CROWD_SIZES = (1, 2, 5, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1
 OSCILLATING = 1e-3
 
 
-def shakes(summary) -> bool:
+PAYS = 1e-7   # cost below the planar gait's by more than this: the oscillation pays off
+
+
+def shakes(summary, planar_cost=None) -> bool:
+    """The gait drives the deck: it pushes sideways and (if known) beats planar walking.
+
+    At 0x damping a planar-cost gait can sit beside a freely swinging deck of
+    any amplitude; only a gait cheaper than planar walking counts.
+    """
+    if planar_cost is not None and summary['cost_of_transport'] > planar_cost - PAYS:
+        return False
     return summary['step_width'] > OSCILLATING
 
 
@@ -74,9 +84,9 @@ def figure_2a(frequencies=None, amplitudes=(0.0, 0.03, 0.07), speed=0.4, pool=No
         reqs = [Request('treadmill', speed=speed, stride_frequency=f, amplitude=a)
                 for f in freqs]
         seed = optimize(reqs[mid])
-        out_lo = _pass(reqs[:mid + 1][::-1], seed.w)[-1]
-        out_hi = _pass(reqs[mid:], seed.w)[-1]
-        best, _, _ = _both_ways(reqs, out_lo.w, out_hi.w, pool)
+        out_lo = _pass(reqs[:mid + 1][::-1], seed)[-1]
+        out_hi = _pass(reqs[mid:], seed)[-1]
+        best, _, _ = _both_ways(reqs, out_lo, out_hi, pool)
         rows += [row(s, amplitude=a, stride_frequency_set=f) for s, f in zip(best, freqs,
                                                                               strict=True)]
         if progress:
@@ -114,15 +124,26 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
         reqs = [Request('bridge', pedestrians=n, damping_scale=damping,
                         stiffness_scale=stiffness, min_step_width=min_width,
                         intervals=intervals) for n in sizes]
-        # The planar optimum pushes no lateral force: the same for every deck.
-        low = (_cached(('planar', intervals), functools.partial(optimize, reqs[0]))
+        # The planar optimum pushes no lateral force: the same for every deck, so
+        # it is solved once, on fixed ground (on an undamped deck even N = 1
+        # would already prefer to oscillate).
+        low = (_cached(('planar', intervals), functools.partial(
+                   optimize, Request('ground', intervals=intervals)))
                if min_width == 0 else optimize(reqs[0]))
         high = _oscillating_seed(sizes[-1], damping, stiffness, min_width, intervals)
-        best, fwd, bwd = _both_ways(reqs, low.w, high.w, pool)
-        _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals)
+        planar_cost = low.summary['cost_of_transport'] if min_width == 0 else None
+        best, fwd, bwd = _both_ways(reqs, low, high, pool)
+        _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals,
+                           planar_cost)
         for s, f, b, n in zip(best, fwd, bwd, sizes, strict=True):
             r = row(s, pedestrians=n, damping_scale=damping, stiffness_scale=stiffness,
                     min_step_width=min_width)
+            r['planar_cost'] = planar_cost if planar_cost is not None else float('nan')
+            r['oscillating'] = shakes(s.summary, planar_cost)
+            if not r['oscillating']:
+                # the walkers do not drive the deck; at 0x damping it may still swing
+                # freely, by any amplitude, at the planar cost
+                r['platform_amplitude'] = 0.0
             r['cost_forward'] = f.summary['cost_of_transport']
             r['cost_backward'] = b.summary['cost_of_transport']
             rows.append(r)
@@ -131,7 +152,8 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
     return rows
 
 
-def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals):
+def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals,
+                       planar_cost=None):
     """Keep the oscillating branch below the oscillating grid points.
 
     Continuation in N loses the oscillating branch near the crossing (the
@@ -141,12 +163,12 @@ def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, interval
     backward pass's value, and the best if it is lower.  The walk stops at
     the first point where the oscillating branch does not exist or loses.
     """
-    osc = [shakes(s.summary) for s in best]
+    osc = [shakes(s.summary, planar_cost) for s in best]
     for i in range(len(sizes) - 2, -1, -1):
         if osc[i] or not any(osc[i + 1:]):
             continue
         seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals)
-        if not (seed.success and shakes(seed.summary)):
+        if not (seed.success and shakes(seed.summary, planar_cost)):
             break
         bwd[i] = seed
         best[i] = pick(best[i], seed)
@@ -163,7 +185,7 @@ def critical_crowd_size(rows, damping, stiffness):
     """
     rs = sorted((r for r in rows if r['damping_scale'] == damping
                  and r['stiffness_scale'] == stiffness), key=lambda r: r['pedestrians'])
-    osc = [r['step_width'] > OSCILLATING for r in rs]
+    osc = [r['oscillating'] for r in rs]
     if not any(osc):
         return math.nan
     first = osc.index(True)

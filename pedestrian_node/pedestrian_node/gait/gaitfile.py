@@ -13,7 +13,8 @@ A plain JSON document, versioned::
         {"initial_state": {"x": .., ..., "zpd": ..}, "foot": [xf, zf],
          "step_time": .., "push_off": .., "heel_strike": ..}, ...],
      "stride_length": ..,
-     "decision_vector": [...]}       # exact optimiser variables (warm start)
+     "decision_vector": [...],       # exact optimiser variables
+     "multipliers": {"bounds": [...], "constraints": [...]}}   # IPOPT's, for warm starts
 
 Floats are written with ``repr`` (JSON's own), so loading gives back the
 same numbers bit for bit.
@@ -77,6 +78,9 @@ def to_document(sol: Solution, request=None) -> dict:
                   for st, tr in zip(steps, traj['steps'], strict=True)],
         'stride_length': float(stride),
         'decision_vector': sol.w.tolist(),
+        'multipliers': None if sol.lam_g is None else {
+            'bounds': np.asarray(sol.lam_x).tolist(),
+            'constraints': np.asarray(sol.lam_g).tolist()},
     }
     return _clean(doc)
 
@@ -106,6 +110,10 @@ def load(path: str | Path) -> Solution:
                        np.array(doc['decision_vector'], dtype=float), doc['solver']['status'],
                        bool(doc['solver']['success']), int(doc['solver']['iterations']),
                        float(doc['solver']['solve_seconds']), doc['summary'])
+        mult = doc.get('multipliers')
+        if mult:
+            sol.lam_x = np.array(mult['bounds'], dtype=float)
+            sol.lam_g = np.array(mult['constraints'], dtype=float)
     except (KeyError, TypeError, ValueError) as exc:
         raise GaitFileError(f'{path}: malformed gait file ({exc})') from None
     return sol

@@ -52,7 +52,10 @@ class Structure:
     kind: str = 'ground'            # ground | treadmill | bridge
     fixed_speed: bool = False
     fixed_stride_frequency: bool = False
+    fixed_stride_length: bool = False
     min_step_width: bool = False
+    bounded_force: bool = False     # leg force <= max_leg_force at every node
+    bounded_impulse: bool = False   # push-off and heel-strike <= max_impulse
     intervals: int = 30             # RK4 intervals per step
 
     def __post_init__(self):
@@ -77,6 +80,8 @@ class Solution:
     iterations: int
     solve_seconds: float
     summary: dict = field(default_factory=dict)
+    lam_x: np.ndarray | None = None     # IPOPT's bound multipliers, for warm starts
+    lam_g: np.ndarray | None = None     # IPOPT's constraint multipliers
 
 
 def unpack(w):
@@ -92,7 +97,8 @@ def unpack(w):
 class IPGaitProblem:
     """The NLP of one structure, solved with parameters."""
 
-    PARAMS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width')
+    PARAMS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width',
+              'stride_length', 'max_leg_force', 'max_impulse')
 
     def __init__(self, structure: Structure, ipopt_options: dict | None = None):
         self.structure = st = structure
@@ -123,6 +129,8 @@ class IPGaitProblem:
                 s = BIPED['rk4'](s, foot, plat, dt)
             f_end, _ = BIPED['force'](s, foot, plat)
             forces.append(f_end)
+            if st.bounded_impulse:
+                constrain(step['I'] - par['max_impulse'], -ca.inf, 0)
             s_po, w_po = BIPED['impulse'](s, foot, plat, step['I'])
             if i == 0:
                 new_foot, shift = feet[1], 0
@@ -132,6 +140,8 @@ class IPGaitProblem:
             constrain(ca.dot(r, r) - 1, 0, 0)                  # new leg exactly 1 long
             i_hs = BIPED['heel_strike'](s_po, new_foot, plat)
             constrain(i_hs, 0, ca.inf)                         # the foot cannot pull
+            if st.bounded_impulse:
+                constrain(i_hs - par['max_impulse'], -ca.inf, 0)
             s_hs, w_hs = BIPED['impulse'](s_po, new_foot, plat, i_hs)
             nxt = steps[(i + 1) % 2]['s0']
             target = ca.vertcat(s_hs[0] - shift, s_hs[1:NS])
@@ -148,6 +158,8 @@ class IPGaitProblem:
             totals['W_neg'] += w_hs
             totals['swing'] += metabolic.swing(stride, step['T'])
         constrain(ca.vertcat(*forces), 0, ca.inf)              # leg force >= 0
+        if st.bounded_force:
+            constrain(ca.vertcat(*forces) - par['max_leg_force'], -ca.inf, 0)
         t_stride = steps[0]['T'] + steps[1]['T']
         s1 = steps[0]['s0']
         if st.kind == 'ground':
@@ -158,6 +170,8 @@ class IPGaitProblem:
             constrain(stride - par['speed'] * t_stride, 0, 0)
         if st.fixed_stride_frequency:
             constrain(t_stride * par['stride_frequency'] - 1, 0, 0)
+        if st.fixed_stride_length:
+            constrain(stride - par['stride_length'], 0, 0)
         if st.min_step_width:
             constrain(zf2 - par['min_step_width'], 0, ca.inf)
 
@@ -174,8 +188,15 @@ class IPGaitProblem:
         opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
                 'ipopt.tol': 1e-10, 'ipopt.constr_viol_tol': 1e-10, 'ipopt.max_iter': 400}
         opts.update(ipopt_options or {})
-        self.solver = ca.nlpsol('ip_gait', 'ipopt', {'x': w, 'p': p, 'f': cot, 'g': self._g},
-                                opts)
+        nlp = {'x': w, 'p': p, 'f': cot, 'g': self._g}
+        self.solver = ca.nlpsol('ip_gait', 'ipopt', nlp, opts)
+        # The same NLP started from a known primal-dual point (a neighbouring
+        # optimum with its multipliers): IPOPT's warm start.
+        warm = dict(opts, **{'ipopt.warm_start_init_point': 'yes',
+                             'ipopt.warm_start_bound_push': 1e-9,
+                             'ipopt.warm_start_mult_bound_push': 1e-9,
+                             'ipopt.mu_init': 1e-6})
+        self.warm_solver = ca.nlpsol('ip_gait_warm', 'ipopt', nlp, warm)
         outputs = [cot, *terms.values(), totals['W_pos'], totals['W_neg'], totals['J'],
                    totals['D'], ca.vertcat(*forces), self._g]
         self.evaluate = ca.Function('evaluate', [w, p], outputs)
@@ -200,20 +221,31 @@ class IPGaitProblem:
         return lo, hi
 
     def parameter_vector(self, platform: Platform, amplitude=0.0, speed=0.0,
-                         stride_frequency=0.0, min_step_width=0.0):
+                         stride_frequency=0.0, min_step_width=0.0, stride_length=0.0,
+                         max_leg_force=1e3, max_impulse=1e3):
         return np.array([platform.k, platform.b, platform.mu, amplitude, speed,
-                         stride_frequency, min_step_width], dtype=float)
+                         stride_frequency, min_step_width, stride_length, max_leg_force,
+                         max_impulse], dtype=float)
 
-    def solve(self, parameters: np.ndarray, guess: np.ndarray) -> Solution:
+    def solve(self, parameters: np.ndarray, guess: np.ndarray, lam_x=None, lam_g=None
+              ) -> Solution:
+        """Solve from ``guess``; with multipliers ``lam_x, lam_g`` as a true warm start."""
         t0 = time.perf_counter()
-        out = self.solver(x0=guess, p=parameters, lbx=self.lbw, ubx=self.ubw,
-                          lbg=self.lbg, ubg=self.ubg)
+        kw = dict(x0=guess, p=parameters, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
+                  ubg=self.ubg)
+        solver = self.solver
+        if lam_x is not None and lam_g is not None and len(lam_g) == len(self.lbg):
+            solver = self.warm_solver
+            kw.update(lam_x0=lam_x, lam_g0=lam_g)
+        out = solver(**kw)
         seconds = time.perf_counter() - t0
-        stats = self.solver.stats()
+        stats = solver.stats()
         w = np.asarray(out['x']).ravel()
         sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist(), strict=True)), w,
                        stats['return_status'], bool(stats['success']),
-                       int(stats['iter_count']), seconds)
+                       int(stats['iter_count']), seconds,
+                       lam_x=np.asarray(out['lam_x']).ravel(),
+                       lam_g=np.asarray(out['lam_g']).ravel())
         sol.summary = self.describe(w, parameters)
         return sol
 

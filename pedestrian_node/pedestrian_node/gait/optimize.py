@@ -37,6 +37,9 @@ class Request:
     damping_scale: float = 1.0
     stiffness_scale: float = 1.0
     min_step_width: float = 0.0
+    stride_length: float | None = None  # fixed stride length, or free
+    max_leg_force: float | None = None  # upper bound on the IP leg force (m g), or none
+    max_impulse: float | None = None    # upper bound on push-off and heel-strike, or none
     intervals: int = 30
 
     def __post_init__(self):
@@ -54,6 +57,17 @@ class Request:
         for name in ('damping_scale', 'stiffness_scale', 'min_step_width'):
             if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
                 bad(name, 'must be >= 0')
+        if self.stride_length is not None and not (math.isfinite(self.stride_length)
+                                                   and self.stride_length > 0):
+            bad('stride_length', 'must be > 0')
+        for name in ('max_leg_force', 'max_impulse'):
+            if getattr(self, name) is not None and not getattr(self, name) > 0:
+                bad(name, 'must be > 0')
+        if self.intervals < 4:
+            bad('intervals', 'must be >= 4')
+        if (self.speed is not None and self.stride_frequency is not None
+                and self.stride_length is not None):
+            raise GaitError('fix at most two of speed, stride frequency and stride length')
         if self.kind == 'treadmill' and (self.stride_frequency is None or self.speed is None):
             raise GaitError('the treadmill problem needs --speed and --stride-frequency '
                             '(the stride frequency is the platform frequency)')
@@ -65,7 +79,18 @@ class Request:
             kind = 'ground'      # a still treadmill is fixed ground
         return Structure(kind, fixed_speed=self.speed is not None,
                          fixed_stride_frequency=self.stride_frequency is not None,
-                         min_step_width=self.min_step_width > 0, intervals=self.intervals)
+                         fixed_stride_length=self.stride_length is not None,
+                         min_step_width=self.min_step_width > 0,
+                         bounded_force=self.max_leg_force is not None,
+                         bounded_impulse=self.max_impulse is not None,
+                         intervals=self.intervals)
+
+    def parameters_for(self, prob) -> np.ndarray:
+        """The parameter vector of ``prob`` for this request."""
+        return prob.parameter_vector(self.platform, self.amplitude, self.speed or 0.0,
+                                     self.stride_frequency or 0.0, self.min_step_width,
+                                     self.stride_length or 0.0, self.max_leg_force or 0.0,
+                                     self.max_impulse or 0.0)
 
     @property
     def platform(self) -> Platform:
@@ -117,6 +142,9 @@ def optimize_force_parameterised(req: Request, ip_seed: Solution | None = None,
     st = req.structure
     fs = ForceStructure(st.kind, st.fixed_speed, st.fixed_stride_frequency, st.min_step_width,
                         segments=segments)
+    if req.stride_length is not None or req.max_leg_force or req.max_impulse:
+        raise GaitError('the force-parameterised gait takes speed, stride frequency and '
+                        'minimum step width; its force bound is fixed at 4')
     if fs not in _FORCE_PROBLEMS:
         _FORCE_PROBLEMS[fs] = ForceGaitProblem(fs)
     prob = _FORCE_PROBLEMS[fs]
@@ -129,12 +157,21 @@ def optimize_force_parameterised(req: Request, ip_seed: Solution | None = None,
     return sol
 
 
-def optimize(req: Request, guess: np.ndarray | None = None, max_seeds: int | None = None
-             ) -> Solution:
-    """The optimal gait for ``req``: from ``guess`` if given, else the best of the seeds."""
+def optimize(req: Request, guess: np.ndarray | Solution | None = None,
+             max_seeds: int | None = None) -> Solution:
+    """The optimal gait for ``req``: from ``guess`` if given, else the best of the seeds.
+
+    ``guess`` is a decision vector, or a Solution of the same structure, whose
+    multipliers then make it an IPOPT warm start.
+    """
     prob = problem(req.structure)
-    p = prob.parameter_vector(req.platform, req.amplitude, req.speed or 0.0,
-                              req.stride_frequency or 0.0, req.min_step_width)
+    p = req.parameters_for(prob)
+    if isinstance(guess, Solution):
+        if guess.structure == req.structure and guess.lam_g is not None:
+            sol = prob.solve(p, guess.w, guess.lam_x, guess.lam_g)
+            if sol.success:
+                return sol
+        return prob.solve(p, guess.w)
     if guess is not None:
         return prob.solve(p, guess)
     best = None

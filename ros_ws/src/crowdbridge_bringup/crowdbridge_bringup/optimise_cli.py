@@ -31,7 +31,16 @@ def add_parsers(sub, float_type):
                      help='bridge: crowd size N of the lumped crowd (default 1)')
     opt.add_argument('--damping-scale', type=float_type, default=1.0)
     opt.add_argument('--stiffness-scale', type=float_type, default=1.0)
-    opt.add_argument('--min-step-width', type=float_type, default=0.0)
+    opt.add_argument('--min-step-width', type=float_type, default=0.0,
+                     help='lower bound on the step width (paper fig. S6: 0.15)')
+    opt.add_argument('--stride-length', type=float_type,
+                     help='fixed stride length (free if omitted)')
+    opt.add_argument('--max-leg-force', type=float_type,
+                     help='upper bound on the IP leg force (m g; default: none)')
+    opt.add_argument('--max-impulse', type=float_type,
+                     help='upper bound on push-off and heel-strike impulses (default: none)')
+    opt.add_argument('--from', dest='warm_start', type=Path,
+                     help='warm-start from this gait file (same problem structure)')
     opt.add_argument('--intervals', type=int, default=30, help='RK4 intervals per step')
     opt.add_argument('--force-parameterised', action='store_true',
                      help='piecewise-linear leg force (14 segments per step, 0 <= F <= 4, '
@@ -56,7 +65,10 @@ def cmd_optimize(args) -> int:
     req = Request(KIND[args.problem], speed=args.speed, stride_frequency=args.stride_frequency,
                   amplitude=args.amplitude, pedestrians=args.pedestrians,
                   damping_scale=args.damping_scale, stiffness_scale=args.stiffness_scale,
-                  min_step_width=args.min_step_width, intervals=args.intervals)
+                  min_step_width=args.min_step_width, stride_length=args.stride_length,
+                  max_leg_force=args.max_leg_force, max_impulse=args.max_impulse,
+                  intervals=args.intervals)
+    guess = gaitfile.load(args.warm_start) if args.warm_start is not None else None
     if args.problem != 'treadmill' and args.amplitude:
         raise GaitError('--amplitude is for the treadmill problem')
     if args.force_parameterised:
@@ -68,7 +80,7 @@ def cmd_optimize(args) -> int:
             'fraction_near_full_length', 'min_leg_length', 'ip_cost_of_transport')}
         out['gait'] = 'force-parameterised (piecewise-linear leg force, 14 segments per step)'
     else:
-        sol = optimize(req)
+        sol = optimize(req, guess=guess)
         sm = sol.summary
         out = {k: sm[k] for k in ('cost_of_transport', 'speed', 'stride_frequency',
                                   'step_length', 'step_width', 'platform_amplitude', 'phase',

@@ -15,9 +15,10 @@ from pedestrian_node.gait.units import Units  # noqa: E402
 PAPER_CRITICAL = {(1.0, 1.0): 750, (0.4, 1.0): 250, (0.0, 1.0): 1}
 
 
-def _statement_box(ax, name):
-    ax.text(0.99, 0.98, 'paper: ' + '\n'.join(figures.PAPER[name]), transform=ax.transAxes,
-            ha='right', va='top', fontsize=7, bbox={'fc': 'w', 'ec': '0.7', 'alpha': 0.85})
+def _statement_box(ax, name, left=False):
+    ax.text(0.01 if left else 0.99, 0.98, 'paper: ' + '\n'.join(figures.PAPER[name]),
+            transform=ax.transAxes, ha='left' if left else 'right', va='top', fontsize=7,
+            bbox={'fc': 'w', 'ec': '0.7', 'alpha': 0.85})
 
 
 def plot(name, rows, path):
@@ -71,9 +72,9 @@ def _plot_2a(rows, path):
     ax.set_xlabel('stride frequency (non-dim)')
     ax.set_ylabel('cost of transport (non-dim)')
     ax.set_title('Fig. 2a: shaken treadmill, speed 0.4')
-    ax.legend(loc='lower left', fontsize=8)
+    ax.legend(loc='lower right', fontsize=8)
     ax.grid(alpha=0.3)
-    _statement_box(ax, '2a')
+    _statement_box(ax, '2a', left=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
