@@ -4,7 +4,7 @@ Prints its figures and writes its section of bench/RESULTS.md.  Targets on
 2 cores: warm bridge solve <= 50 ms median, cold <= 0.5 s, fig 3a/b sweep
 <= 2 min.
 
-    python bench/optimiser.py [--no-figures]
+    python bench/optimiser.py [--figures 2a,3ab,3cd]
 """
 
 import argparse
@@ -43,7 +43,8 @@ def perturbed(req):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument('--no-figures', action='store_true')
+    ap.add_argument('--figures', default='2a,3ab,3cd',
+                    help='comma-separated figure sweeps to time ("" for none)')
     args = ap.parse_args()
     rows = []
     for name, req in CASES.items():
@@ -66,8 +67,8 @@ def main():
             'cost': best.summary['cost_of_transport']})
         print(rows[-1], flush=True)
     sweeps = []
-    if not args.no_figures:
-        for fig in ('2a', '3ab', '3cd'):
+    for fig in [f for f in args.figures.split(',') if f]:
+        if True:
             t0 = time.perf_counter()
             with ProcessPoolExecutor(max_workers=2) as pool:
                 out = figures.FIGURES[fig](pool=pool)

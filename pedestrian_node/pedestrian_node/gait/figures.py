@@ -168,9 +168,9 @@ def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, interval
         if osc[i] or not any(osc[i + 1:]):
             continue
         seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals)
-        if not (seed.success and shakes(seed.summary, planar_cost)):
-            break
-        bwd[i] = seed
+        if not (seed.success and shakes(seed.summary)):
+            break                         # no oscillating branch here
+        bwd[i] = seed                     # the branch, kept for the crossing even if dearer
         best[i] = pick(best[i], seed)
         osc[i] = best[i] is seed
         if not osc[i]:
