@@ -146,7 +146,9 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
                 r['platform_amplitude'] = 0.0
             r['cost_forward'] = f.summary['cost_of_transport']
             r['cost_backward'] = b.summary['cost_of_transport']
+            r['floored_to_planar'] = False
             rows.append(r)
+        planar_floor(rows)
         if progress:
             progress(n_done + 1, len(curves))
     return rows
@@ -177,11 +179,38 @@ def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, interval
             break
 
 
+def planar_floor(rows):
+    """No optimum is worse than planar walking, feasible at every N at the planar cost.
+
+    Where both passes ended on a dearer branch, the row becomes the planar
+    gait (its cost, no lateral force, no deck motion driven).
+    """
+    for r in rows:
+        pc = r.get('planar_cost')
+        if pc is not None and pc == pc and r['cost_of_transport'] > pc + 1e-12:
+            r.update(cost_of_transport=pc, platform_amplitude=0.0, step_width=0.0,
+                     oscillating=False, floored_to_planar=True)
+    return rows
+
+
+def branch_lost_above(rows, damping, stiffness):
+    """Crowd sizes above the first oscillating one where the sweep found planar walking."""
+    rs = sorted((r for r in rows if r['damping_scale'] == damping
+                 and r['stiffness_scale'] == stiffness), key=lambda r: r['pedestrians'])
+    osc = [r['oscillating'] for r in rs]
+    if True not in osc:
+        return []
+    first = osc.index(True)
+    return [r['pedestrians'] for r, o in zip(rs[first:], osc[first:], strict=True) if not o]
+
+
 def critical_crowd_size(rows, damping, stiffness):
-    """Smallest crowd size from which the optimal gait shakes the deck (NaN if never).
+    """Smallest crowd size at which the optimal gait shakes the deck (NaN if never).
 
     Between the last planar and the first oscillating grid point, the
-    crossing of the two branches' costs is interpolated linearly.
+    crossing of the two branches' costs is interpolated linearly.  (If the
+    sweep loses the oscillating branch at larger N, see
+    :func:`branch_lost_above`.)
     """
     rs = sorted((r for r in rows if r['damping_scale'] == damping
                  and r['stiffness_scale'] == stiffness), key=lambda r: r['pedestrians'])
@@ -189,10 +218,8 @@ def critical_crowd_size(rows, damping, stiffness):
     if not any(osc):
         return math.nan
     first = osc.index(True)
-    if all(osc[first:]) and first == 0:
+    if first == 0:
         return float(rs[0]['pedestrians'])
-    if not all(osc[first:]):
-        return math.nan
     lo, hi = rs[first - 1], rs[first]
     # planar cost is the same at lo and hi; the oscillating branch's at hi is lower
     d_hi = hi['cost_of_transport'] - lo['cost_of_transport']

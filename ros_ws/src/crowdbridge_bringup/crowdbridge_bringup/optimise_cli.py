@@ -51,6 +51,8 @@ def add_parsers(sub, float_type):
     fig = sub.add_parser('figure', help="run the sweep behind one of the paper's figures")
     fig.add_argument('name', choices=['2a', '3ab', '3cd', 's1', 's4', 's6', 's7'])
     fig.add_argument('--out', type=Path, default=Path('runs/figures'))
+    fig.add_argument('--replot', action='store_true',
+                     help='redraw the PNG from an earlier run\'s CSV in --out, without sweeping')
 
 
 def cmd_optimize(args) -> int:
@@ -117,6 +119,15 @@ def cmd_optimize(args) -> int:
     return 0
 
 
+def _value(text):
+    if text in ('True', 'False'):
+        return text == 'True'
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
 def cmd_figure(args) -> int:
     from tqdm import tqdm
 
@@ -124,6 +135,18 @@ def cmd_figure(args) -> int:
 
     from .paper_figures import plot
     args.out.mkdir(parents=True, exist_ok=True)
+    csv_path = args.out / f'figure_{args.name}.csv'
+    if args.replot:
+        if not csv_path.exists():
+            raise ValueError(f'no {csv_path} to replot; run the sweep first')
+        with csv_path.open() as f:
+            rows = [{k: _value(v) for k, v in r.items()} for r in csv.DictReader(f)]
+        png, notes = plot(args.name, rows, args.out / f'figure_{args.name}.png')
+        (args.out / f'figure_{args.name}.json').write_text(json.dumps(notes, indent=1) + '\n')
+        for line in notes.get('findings', []):
+            print(line)
+        print(f'figure {args.name}: {png}')
+        return 0
     with tqdm(total=1, desc=f'figure {args.name}', unit='curve', file=sys.stderr) as bar:
         def progress(done, total):
             bar.total = total
@@ -131,7 +154,6 @@ def cmd_figure(args) -> int:
             bar.refresh()
         with ProcessPoolExecutor(max_workers=2) as pool:
             rows = figures.FIGURES[args.name](pool=pool, progress=progress)
-    csv_path = args.out / f'figure_{args.name}.csv'
     with csv_path.open('w', newline='') as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()

@@ -82,6 +82,7 @@ def _plot_2a(rows, path):
 
 
 def _plot_bridge(name, rows, path):
+    figures.planar_floor(rows)
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
     curves = sorted({(r['damping_scale'], r['stiffness_scale']) for r in rows})
     notes = {'findings': [], 'critical_crowd_size': {}}
@@ -93,8 +94,11 @@ def _plot_bridge(name, rows, path):
         label = f'{d:g}x damping, {s:g}x stiffness'
         notes['critical_crowd_size'][label] = nc
         paper = PAPER_CRITICAL.get((d, s)) if name in ('3ab', 's4') else None
+        lost = figures.branch_lost_above(rows, d, s)
         notes['findings'].append(f'{label}: critical crowd size {nc:.0f}'
-                                 + (f' (paper ~{paper})' if paper else ''))
+                                 + (f' (paper ~{paper})' if paper else '')
+                                 + (f'; oscillating branch not found at N = {lost}' if lost
+                                    else ''))
         n = [r['pedestrians'] for r in rs]
         line, = ax1.plot(n, [r['cost_of_transport'] for r in rs], 'o-', ms=3, label=label)
         ax2.plot(n, [r['platform_amplitude'] * leg * 100 for r in rs], 'o-', ms=3,
@@ -110,7 +114,7 @@ def _plot_bridge(name, rows, path):
     ax1.legend(fontsize=7, loc='lower left')
     ax2.set_title('dotted: paper\'s critical crowd size', fontsize=8)
     fig.suptitle(f'Fig. {name}: shaky bridge (Millennium Bridge modal values)')
-    _statement_box(ax1, name)
+    _statement_box(ax2, name, left=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
