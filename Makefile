@@ -19,7 +19,8 @@ $(STAMP): requirements.txt bridge_node/setup.py pedestrian_node/setup.py ros_ws/
 
 demo: $(STAMP)
 	rm -rf $(DEMO)
-	$(BIN)/crowdbridge run --pedestrians 200 --duration 120 --record $(DEMO)
+	$(BIN)/crowdbridge run --scenario ros_ws/src/crowdbridge_bringup/crowdbridge_bringup/scenarios/onset.yaml \
+	    --pedestrians 200 --duration 400 --record $(DEMO)
 	$(BIN)/crowdbridge report $(DEMO)
 
 lint: $(STAMP)

@@ -15,9 +15,10 @@ from pedestrian_node.gait.units import Units  # noqa: E402
 PAPER_CRITICAL = {(1.0, 1.0): 750, (0.4, 1.0): 250, (0.0, 1.0): 1}
 
 
-def _statement_box(ax, name, left=False):
-    ax.text(0.01 if left else 0.99, 0.98, 'paper: ' + '\n'.join(figures.PAPER[name]),
-            transform=ax.transAxes, ha='left' if left else 'right', va='top', fontsize=7,
+def _statement_box(ax, name, left=False, bottom=False):
+    ax.text(0.01 if left else 0.99, 0.04 if bottom else 0.98,
+            'paper: ' + '\n'.join(figures.PAPER[name]), transform=ax.transAxes,
+            ha='left' if left else 'right', va='bottom' if bottom else 'top', fontsize=7,
             bbox={'fc': 'w', 'ec': '0.7', 'alpha': 0.85})
 
 
@@ -48,7 +49,7 @@ def _plot_force(name, rows, path):
                  f"{g['cost_of_transport']:.4f} (IP gait {g['ip_cost_of_transport']:.4f})")
     for ax in axes:
         ax.grid(alpha=0.3)
-    _statement_box(axes[0], name)
+    _statement_box(axes[1], name, left=True, bottom=True)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
