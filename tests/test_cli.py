@@ -162,3 +162,18 @@ def test_optimize_warm_starts_from_a_gait_file_and_honours_fixed_stride_length(t
     out = json.loads(r.stdout)
     assert out['step_length'] * 2 == pytest.approx(1.1, abs=1e-6)
     assert out['iterations'] < 100
+
+
+def test_figure_replot_recomputes_the_reported_critical_crowd_sizes(tmp_path):
+    import shutil
+    from pathlib import Path
+    docs = Path(__file__).parents[1] / 'docs' / 'figures'
+    shutil.copy(docs / 'figure_3ab.csv', tmp_path / 'figure_3ab.csv')
+    r = run_crowdbridge('figure', '3ab', '--out', tmp_path, '--replot', timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert '0x damping, 1x stiffness: critical crowd size 1 (paper ~1)' in r.stdout
+    assert '0.4x damping, 1x stiffness: critical crowd size 306 (paper ~250)' in r.stdout
+    assert '1x damping, 1x stiffness: critical crowd size 1031 (paper ~750)' in r.stdout
+    assert (tmp_path / 'figure_3ab.png').stat().st_size > 20_000
+    r = run_crowdbridge('figure', '3cd', '--out', tmp_path, '--replot', timeout=60)
+    assert r.returncode == 2 and 'run the sweep first' in r.stderr

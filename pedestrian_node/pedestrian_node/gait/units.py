@@ -11,12 +11,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from bridge_node.deck import (  # the deck's modal values: one source, SI
+    MILLENNIUM_MODAL_DAMPING,
+    MILLENNIUM_MODAL_MASS,
+    MILLENNIUM_MODAL_STIFFNESS,
+)
+
 G = 9.81                     # m/s^2
 HUMAN_MASS = 70.0            # kg
 LEG_LENGTH = 0.95            # m
-MILLENNIUM_MODAL_MASS = 1.13e5       # kg
-MILLENNIUM_MODAL_DAMPING = 1.1e4     # N s/m
-MILLENNIUM_MODAL_STIFFNESS = 4.73e6  # N/m
 
 
 @dataclass(frozen=True)

@@ -133,7 +133,6 @@ def cmd_figure(args) -> int:
 
     from pedestrian_node.gait import figures
 
-    from .paper_figures import plot
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / f'figure_{args.name}.csv'
     if args.replot:
@@ -141,12 +140,7 @@ def cmd_figure(args) -> int:
             raise ValueError(f'no {csv_path} to replot; run the sweep first')
         with csv_path.open() as f:
             rows = [{k: _value(v) for k, v in r.items()} for r in csv.DictReader(f)]
-        png, notes = plot(args.name, rows, args.out / f'figure_{args.name}.png')
-        (args.out / f'figure_{args.name}.json').write_text(json.dumps(notes, indent=1) + '\n')
-        for line in notes.get('findings', []):
-            print(line)
-        print(f'figure {args.name}: {png}')
-        return 0
+        return _plot_and_report(args, rows)
     with tqdm(total=1, desc=f'figure {args.name}', unit='curve', file=sys.stderr) as bar:
         def progress(done, total):
             bar.total = total
@@ -158,9 +152,16 @@ def cmd_figure(args) -> int:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
+    print(f'figure {args.name}: {csv_path}')
+    return _plot_and_report(args, rows)
+
+
+def _plot_and_report(args, rows) -> int:
+    """PNG and findings (JSON) of a figure's rows; prints the findings."""
+    from .paper_figures import plot
     png, notes = plot(args.name, rows, args.out / f'figure_{args.name}.png')
     (args.out / f'figure_{args.name}.json').write_text(json.dumps(notes, indent=1) + '\n')
     for line in notes.get('findings', []):
         print(line)
-    print(f'figure {args.name}: {csv_path}, {png}')
+    print(f'figure {args.name}: {png}')
     return 0
