@@ -31,6 +31,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python bench/cosim_scaling.py
+	$(BIN)/python bench/optimiser.py
 
 onset-figure: $(STAMP)
 	rm -rf runs/onset
