@@ -13,10 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ip_problem import GaitError, IPGaitProblem, Solution, Structure, planar_guess
+from .ip_problem import NS, PER_STEP, GaitError, IPGaitProblem, Solution, Structure, planar_guess
 from .units import Platform
 
 _PROBLEMS: dict[Structure, IPGaitProblem] = {}
+ZP, ZPD = 6, 7              # platform displacement and velocity in a step's start state
+STRIDE = 2 * PER_STEP + 2   # stride length in the decision vector
 
 
 def problem(structure: Structure) -> IPGaitProblem:
@@ -112,10 +114,10 @@ def seeds(req: Request, lateral=(0.0, 0.03, -0.03, 0.1)):
                 w = planar_guess(speed=v, lateral=lat)
             except GaitError:
                 continue
-            if req.stride_frequency is not None:
-                w[10 - 2] = w[20 - 2] = 0.5 / req.stride_frequency
+            if req.stride_frequency is not None:     # both step times
+                w[NS] = w[PER_STEP + NS] = 0.5 / req.stride_frequency
             if req.speed is not None and req.stride_frequency is not None:
-                w[22] = req.speed / req.stride_frequency
+                w[STRIDE] = req.speed / req.stride_frequency
             phases = [0.0]
             if req.kind == 'treadmill' and req.amplitude > 0:
                 phases = [math.pi / 2, 0.0, math.pi, -math.pi / 2]
@@ -126,8 +128,8 @@ def seeds(req: Request, lateral=(0.0, 0.03, -0.03, 0.1)):
                 if req.kind != 'ground' and plat.k > 0:
                     a = req.amplitude if req.kind == 'treadmill' else 0.01
                     om = math.sqrt(plat.k)
-                    wi[6], wi[7] = a * math.sin(phi), a * om * math.cos(phi)
-                    wi[16], wi[17] = -wi[6], -wi[7]
+                    wi[ZP], wi[ZPD] = a * math.sin(phi), a * om * math.cos(phi)
+                    wi[PER_STEP + ZP], wi[PER_STEP + ZPD] = -wi[ZP], -wi[ZPD]
                 out.append(wi)
     return out
 

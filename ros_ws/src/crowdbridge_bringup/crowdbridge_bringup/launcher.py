@@ -24,8 +24,6 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bridge_node import protocol
-
 from .recorder import RecorderError, check_output
 from .scenario import Scenario, dump_params, resolve
 
@@ -252,6 +250,3 @@ def _status(code: int) -> str:
             return f'signal {-code}'
     return f'exit code {code}'
 
-
-__all__ = ['EXIT_BAD_INPUT', 'EXIT_INTERRUPTED', 'EXIT_NODE_FAILED', 'EXIT_OK',
-           'EXIT_WALKERS_LOST', 'Run', 'RunResult', 'protocol', 'ros_environment']
