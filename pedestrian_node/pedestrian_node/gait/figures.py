@@ -7,7 +7,6 @@ called with ``(done, total)`` after each curve.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -103,16 +102,67 @@ def _cached(key, make):
     return _CACHE[key]
 
 
-def _oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30):
-    """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping."""
+def _undamped_branch(sizes, stiffness, min_width=0.0, intervals=30, pool=None):
+    """The oscillating gaits on an undamped deck at every crowd size in ``sizes``.
+
+    On an undamped deck walking in step always pays (one pedestrian suffices,
+    fig 3b), so this branch exists at every N: found from seeds at the largest
+    N and followed down in N.  Where the pass misses it (at the smallest N,
+    where the crowd barely moves the deck, IPOPT struggles even from the
+    exact optimum) it is sought from the point above with IPOPT's default
+    start, then from fresh seeds.
+    """
+    sizes = tuple(sorted(sizes))
+    key = ('undamped', sizes, stiffness, min_width, intervals)
+
+    def follow():
+        reqs = [Request('bridge', pedestrians=n, damping_scale=0.0, stiffness_scale=stiffness,
+                        min_step_width=min_width, intervals=intervals) for n in sizes]
+        branch = _pass(reqs[::-1], optimize(reqs[-1], pool=pool))[::-1]
+        planar_cost = _planar(intervals, pool).summary['cost_of_transport']
+        for i in range(len(reqs) - 2, -1, -1):      # downwards: a found point seeds the next
+            if shakes(branch[i].summary, planar_cost):
+                continue
+            above = branch[i + 1]
+            if above.success and shakes(above.summary, planar_cost):
+                branch[i] = pick(branch[i], optimize(reqs[i], guess=above.w, near=False))
+            if not shakes(branch[i].summary, planar_cost):
+                branch[i] = pick(branch[i], optimize(reqs[i], pool=pool))
+        return dict(zip(sizes, branch, strict=True))
+    return _cached(key, follow)
+
+
+def _planar(intervals=30, pool=None):
+    """Planar walking on fixed ground: the gait that drives no deck, at any N."""
+    return _cached(('planar', intervals),
+                   lambda: optimize(Request('ground', intervals=intervals), pool=pool))
+
+
+def _oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30, sizes=None,
+                      pool=None):
+    """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping.
+
+    The undamped gait comes from :func:`_undamped_branch` over ``sizes`` (or
+    from seeds at ``n`` alone); damping then rises in steps of at most 0.2x,
+    each gait found on the way kept for later curves at the same ``n``.
+    """
     base = dict(pedestrians=n, stiffness_scale=stiffness, min_step_width=min_width,
                 intervals=intervals)
-    sol = _cached(('undamped', n, stiffness, min_width, intervals),
-                  lambda: optimize(Request('bridge', damping_scale=0.0, **base)))
-    for d in np.linspace(0.0, damping, 6)[1:]:
-        nxt = optimize(Request('bridge', damping_scale=float(d), **base), guess=sol.w)
+    known = _CACHE.setdefault(('damped', n, stiffness, min_width, intervals), {})
+    if 0.0 not in known:
+        branch = _undamped_branch(sizes, stiffness, min_width, intervals, pool) if sizes else {}
+        sol = branch.get(n)
+        known[0.0] = sol if sol is not None and sol.success else optimize(
+            Request('bridge', damping_scale=0.0, **base), pool=pool)
+    start = max(d for d in known if d <= damping)
+    sol = known[start]
+    steps = max(1, math.ceil((damping - start) / 0.2 - 1e-9))
+    for d in np.linspace(start, damping, steps + 1)[1:]:
+        nxt = optimize(Request('bridge', damping_scale=float(d), **base), guess=sol.w,
+                       near=False)
         if nxt.success:
             sol = nxt
+            known[float(d)] = nxt
     return sol
 
 
@@ -127,14 +177,13 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
         # The planar optimum pushes no lateral force: the same for every deck, so
         # it is solved once, on fixed ground (on an undamped deck even N = 1
         # would already prefer to oscillate).
-        low = (_cached(('planar', intervals), functools.partial(
-                   optimize, Request('ground', intervals=intervals)))
-               if min_width == 0 else optimize(reqs[0]))
-        high = _oscillating_seed(sizes[-1], damping, stiffness, min_width, intervals)
+        low = _planar(intervals, pool) if min_width == 0 else optimize(reqs[0], pool=pool)
+        high = _oscillating_seed(sizes[-1], damping, stiffness, min_width, intervals, sizes,
+                                 pool)
         planar_cost = low.summary['cost_of_transport'] if min_width == 0 else None
         best, fwd, bwd = _both_ways(reqs, low, high, pool)
         _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals,
-                           planar_cost)
+                           planar_cost, pool)
         for s, f, b, n in zip(best, fwd, bwd, sizes, strict=True):
             r = row(s, pedestrians=n, damping_scale=damping, stiffness_scale=stiffness,
                     min_step_width=min_width)
@@ -155,7 +204,7 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
 
 
 def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, intervals,
-                       planar_cost=None):
+                       planar_cost=None, pool=None):
     """Keep the oscillating branch below the oscillating grid points.
 
     Continuation in N loses the oscillating branch near the crossing (the
@@ -169,7 +218,8 @@ def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, interval
     for i in range(len(sizes) - 2, -1, -1):
         if osc[i] or not any(osc[i + 1:]):
             continue
-        seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals)
+        seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals, sizes,
+                                 pool)
         if not (seed.success and shakes(seed.summary)):
             break                         # no oscillating branch here
         bwd[i] = seed                     # the branch, kept for the crossing even if dearer

@@ -94,6 +94,9 @@ def unpack(w):
     return steps, w[o], w[o + 1], w[o + 2]
 
 
+NEAR_ITERATIONS = 150   # a continuation step that takes longer is not near
+
+
 class IPGaitProblem:
     """The NLP of one structure, solved with parameters."""
 
@@ -197,6 +200,14 @@ class IPGaitProblem:
                              'ipopt.warm_start_mult_bound_push': 1e-9,
                              'ipopt.mu_init': 1e-6})
         self.warm_solver = ca.nlpsol('ip_gait_warm', 'ipopt', nlp, warm)
+        # Started from a neighbouring optimum without its multipliers (a
+        # continuation step): a small initial barrier keeps IPOPT near the
+        # start.  With the default mu_init = 0.1 it is pushed off even an exact
+        # optimum and can wander for hundreds of iterations.  A step that
+        # needs more than NEAR_ITERATIONS is not near (see optimize.optimize).
+        self.near_solver = ca.nlpsol('ip_gait_near', 'ipopt', nlp,
+                                     dict(opts, **{'ipopt.mu_init': 1e-4,
+                                                   'ipopt.max_iter': NEAR_ITERATIONS}))
         outputs = [cot, *terms.values(), totals['W_pos'], totals['W_neg'], totals['J'],
                    totals['D'], ca.vertcat(*forces), self._g]
         self.evaluate = ca.Function('evaluate', [w, p], outputs)
@@ -227,13 +238,16 @@ class IPGaitProblem:
                          stride_frequency, min_step_width, stride_length, max_leg_force,
                          max_impulse], dtype=float)
 
-    def solve(self, parameters: np.ndarray, guess: np.ndarray, lam_x=None, lam_g=None
-              ) -> Solution:
-        """Solve from ``guess``; with multipliers ``lam_x, lam_g`` as a true warm start."""
+    def solve(self, parameters: np.ndarray, guess: np.ndarray, lam_x=None, lam_g=None,
+              near: bool = False) -> Solution:
+        """Solve from ``guess``; with multipliers ``lam_x, lam_g`` as a true warm start.
+
+        ``near``: the guess is a neighbouring optimum (a continuation step).
+        """
         t0 = time.perf_counter()
         kw = dict(x0=guess, p=parameters, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg,
                   ubg=self.ubg)
-        solver = self.solver
+        solver = self.near_solver if near else self.solver
         if lam_x is not None and lam_g is not None and len(lam_g) == len(self.lbg):
             solver = self.warm_solver
             kw.update(lam_x0=lam_x, lam_g0=lam_g)

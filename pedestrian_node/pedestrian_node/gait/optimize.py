@@ -159,12 +159,25 @@ def optimize_force_parameterised(req: Request, ip_seed: Solution | None = None,
     return sol
 
 
+def continue_from(req: Request, guess: np.ndarray) -> Solution:
+    """The optimum for ``req`` near ``guess``, a neighbouring optimum (no fallback)."""
+    prob = problem(req.structure)
+    return prob.solve(req.parameters_for(prob), guess, near=True)
+
+
+def _solve_seed(req: Request, w0: np.ndarray) -> Solution:
+    prob = problem(req.structure)
+    return prob.solve(req.parameters_for(prob), w0)
+
+
 def optimize(req: Request, guess: np.ndarray | Solution | None = None,
-             max_seeds: int | None = None) -> Solution:
+             max_seeds: int | None = None, near: bool = True, pool=None) -> Solution:
     """The optimal gait for ``req``: from ``guess`` if given, else the best of the seeds.
 
     ``guess`` is a decision vector, or a Solution of the same structure, whose
-    multipliers then make it an IPOPT warm start.
+    multipliers then make it an IPOPT warm start.  ``near=False`` starts from
+    ``guess`` with IPOPT's default barrier (for a far guess).  ``pool``
+    (an executor) solves the seeds in parallel.
     """
     prob = problem(req.structure)
     p = req.parameters_for(prob)
@@ -173,13 +186,24 @@ def optimize(req: Request, guess: np.ndarray | Solution | None = None,
             sol = prob.solve(p, guess.w, guess.lam_x, guess.lam_g)
             if sol.success:
                 return sol
-        return prob.solve(p, guess.w)
+        guess = guess.w
     if guess is not None:
-        return prob.solve(p, guess)
+        sol = prob.solve(p, guess, near=near)
+        if sol.success or not near:
+            return sol
+        # not a near step after all (no convergence in NEAR_ITERATIONS; left
+        # to run, it has ended on far, odd KKT points such as a limp at 30x
+        # the cost): IPOPT's default start decides
+        alt = prob.solve(p, guess)
+        if alt.success and (not sol.success or alt.summary['cost_of_transport'] <
+                            sol.summary['cost_of_transport']):
+            return alt
+        return sol
     best = None
     tried = seeds(req)[:max_seeds] if max_seeds else seeds(req)
-    for w0 in tried:
-        sol = prob.solve(p, w0)
+    solved = (pool.map(_solve_seed, [req] * len(tried), tried) if pool is not None
+              else (prob.solve(p, w0) for w0 in tried))
+    for sol in solved:
         if sol.success and (best is None or not best.success or
                             sol.summary['cost_of_transport'] <
                             best.summary['cost_of_transport'] - 1e-9):
