@@ -1,12 +1,16 @@
 """A bare rclpy lockstep barrier: the baseline the co-simulation is quoted against.
 
 Same message pattern as crowdbridge: the master publishes one
-``JointTrajectory`` per step; each of H host processes answers with one
-``JointState`` carrying N/H names and three float arrays; the master waits
-for all H answers, then steps.  No physics, no bookkeeping.
+``JointTrajectory`` per step, then a ``rosgraph_msgs/Clock``; each of H host
+processes answers with one ``JointState`` carrying N/H names and three float
+arrays; the master waits for all H answers, then steps.  With a listener
+(the counterpart of the recorder) one more process takes every deck and
+foot-force message, serialised, and drops it.  No physics, no bookkeeping,
+no file.
 
-    python bare_barrier.py master N H STEPS
+    python bare_barrier.py master N H STEPS [--listener]
     python bare_barrier.py host N H INDEX
+    python bare_barrier.py listener N H 0
 """
 
 import array
@@ -17,15 +21,17 @@ import time
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def master(n, hosts, steps):
+def master(n, hosts, steps, listener=False):
     node = rclpy.create_node('bare_master')
     pub = node.create_publisher(JointTrajectory, '/bare/deck', QOS)
+    clock_pub = node.create_publisher(Clock, '/bare/clock', QOS)
     state = {'k': 0, 'got': 0}
 
     def publish():
@@ -36,6 +42,9 @@ def master(n, hosts, steps):
         msg.points = [JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
                                            accelerations=[0.0])]
         pub.publish(msg)
+        clock = Clock()
+        clock.clock = msg.header.stamp
+        clock_pub.publish(clock)
 
     def on_reply(msg):
         state['got'] += 1
@@ -49,7 +58,8 @@ def master(n, hosts, steps):
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     t0 = time.monotonic()
-    while pub.get_subscription_count() < hosts or sub.get_publisher_count() < hosts:
+    readers = hosts + (1 if listener else 0)
+    while pub.get_subscription_count() < readers or sub.get_publisher_count() < hosts:
         ex.spin_once(timeout_sec=0.05)
     discovery = time.monotonic() - t0
     time.sleep(0.5)
@@ -92,8 +102,28 @@ def host(n, hosts, index):
         ex.spin_once(timeout_sec=0.1)
 
 
+def listener(n, hosts, index):
+    node = rclpy.create_node('bare_listener')
+    state = {'done': False, 'taken': 0}
+
+    def take(raw):
+        state['taken'] += 1
+
+    node.create_subscription(JointTrajectory, '/bare/deck', take, QOS, raw=True)
+    node.create_subscription(JointState, '/bare/forces', take, QOS, raw=True)
+    node.create_subscription(JointTrajectory, '/bare/done',
+                             lambda m: state.update(done=True), QOS)
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    while not state['done']:
+        ex.spin_once(timeout_sec=0.1)
+
+
 if __name__ == '__main__':
     rclpy.init()
     role, a, b, c = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-    (master if role == 'master' else host)(a, b, c)
+    if role == 'master':
+        master(a, b, c, listener='--listener' in sys.argv)
+    else:
+        {'host': host, 'listener': listener}[role](a, b, c)
     rclpy.try_shutdown()

@@ -77,13 +77,16 @@ def cosim(n, per_process, duration, record):
             'host_rss_mib': sum(hosts), 'us_per_step': 1e6 / sm['steps_per_second']}
 
 
-def bare(n, hosts, steps):
+def bare(n, hosts, steps, listener=False):
+    """The bare barrier; ``listener``: plus a process taking what the recorder records."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     script = str(HERE / 'bare_barrier.py')
-    procs = [subprocess.Popen([sys.executable, script, 'host', str(n), str(hosts), str(i)],
-                              env=env) for i in range(hosts)]
+    roles = [('host', i) for i in range(hosts)] + ([('listener', 0)] if listener else [])
+    procs = [subprocess.Popen([sys.executable, script, role, str(n), str(hosts), str(i)],
+                              env=env) for role, i in roles]
     try:
-        out = subprocess.run([sys.executable, script, 'master', str(n), str(hosts), str(steps)],
+        out = subprocess.run([sys.executable, script, 'master', str(n), str(hosts), str(steps)]
+                             + (['--listener'] if listener else []),
                              env=env, capture_output=True, text=True, timeout=600)
         return json.loads(out.stdout.strip().splitlines()[-1])
     finally:
@@ -106,7 +109,7 @@ def main():
                 repeats = 1 if n >= 3000 else args.repeats
                 r = max((cosim(n, per, duration, record) for _ in range(repeats)),
                         key=lambda x: x['steps_per_second'])
-                b = max((bare(n, r['hosts'], 2000) for _ in range(repeats)),
+                b = max((bare(n, r['hosts'], 2000, listener=record) for _ in range(repeats)),
                         key=lambda x: x['steps_per_second'])
                 r['bare_steps_per_second'] = b['steps_per_second']
                 r['repeats'] = repeats
@@ -132,8 +135,10 @@ def write(rows, per_walker, big, quick):
         f'`bench/cosim_scaling.py{" --quick" if quick else ""}`, '
         f'{datetime.date.today().isoformat()}, {platform.node()}, {os.cpu_count()} cores, '
         f'Python {platform.python_version()}. h = 10 ms. Steps/s count the stepping only '
-        '(discovery excluded); the bare barrier runs the same message pattern (one '
-        'JointTrajectory out, one JointState per host back) with no physics, in the same '
+        '(discovery excluded); the bare barrier (`bench/bare_barrier.py`) runs the same '
+        'message pattern (one JointTrajectory and one Clock out, one JointState per host '
+        'back; for recorded rows one more process takes every deck and foot-force message '
+        'and drops it, where crowdbridge writes them to MCAP) with no physics, in the same '
         'session; each figure is the best of 3 runs (1 at N = 3000). '
         '"overhead" = bare / co-simulation - 1.', '',
         '| N | hosts | recorded | steps/s | real-time factor | us/step | bare steps/s | '

@@ -65,3 +65,25 @@ def test_sum_does_not_depend_on_arrival_order_or_batching():
 def test_duplicate_names_are_refused():
     with pytest.raises(ValueError):
         Roster(['a', 'a'], [0, 0], [1, 1])
+
+
+def test_steps_between_schedule_changes_keep_the_crowd_and_its_zeros():
+    """Between joins and leaves begin_step skips its update: the outcome must not show it."""
+    r = Roster(['a', 'b', 'c'], [0, 0, 0], [NEVER, 250, NEVER])
+    expected_pending = {0: 3, 1: 3, 2: 3, 3: 2, 4: 1, 5: 1}
+    for k in range(6):
+        out = r.begin_step(k, 100 * k)
+        assert out.left == (['b'] if k == 3 else [])
+        if k == 3:
+            r.answer(r.slots(['a']), 300, [1.0], [0.0])
+            r.declare_lost(['c'])                  # lost mid-step, then stable steps follow
+            assert r.complete
+            continue
+        assert r.pending == expected_pending[k], k
+        answering = [n for n in ('a', 'b', 'c') if n not in r.lost_names and
+                     not (n == 'b' and k >= 3)]
+        r.answer(r.slots(answering), 100 * k, [float(k + 1)] * len(answering),
+                 [0.0] * len(answering))
+        assert r.complete
+        # the departed and the lost add nothing, even though their slots were not reset
+        assert r.forces()[0] == pytest.approx((k + 1) * len(answering))

@@ -50,12 +50,27 @@ class Roster:
         self.step_ns = 0
         self.pending = 0
         self._slots_cache: dict[str, tuple[list[str], np.ndarray]] = {}
+        # times at which someone joins or leaves: between them the active set
+        # stands (unless a walker is lost) and begin_step has nothing to update
+        self._changes = np.unique(np.concatenate([self.join_ns, self.leave_ns]))
+        self._stable_until = -1       # active set valid for t < this (ns)
+        self._stable_from = 0
+        self._active_count = 0
 
     def __len__(self) -> int:
         return len(self.names)
 
     def begin_step(self, step: int, t_ns: int) -> StepOutcome:
-        """Start step ``step`` at time ``t_ns``: update who is active."""
+        """Start step ``step`` at time ``t_ns``: update who is active.
+
+        Between join and leave times nothing changes but the step: every
+        active slot is overwritten by its reply before the step completes and
+        inactive slots are already zero, so the arrays are left alone.
+        """
+        self.step, self.step_ns = step, int(t_ns)
+        if self._stable_from <= t_ns < self._stable_until:
+            self.pending = self._active_count
+            return StepOutcome()
         now = (~self.lost) & (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
         out = StepOutcome(
             joined=[self.names[i] for i in np.flatnonzero(now & ~self.active)],
@@ -63,8 +78,10 @@ class Roster:
         self.active = now
         self.continuous[:] = 0.0
         self.impulsive[:] = 0.0
-        self.step, self.step_ns = step, int(t_ns)
-        self.pending = int(np.count_nonzero(now))
+        self._active_count = self.pending = int(np.count_nonzero(now))
+        k = int(np.searchsorted(self._changes, t_ns, side='right'))
+        self._stable_from = int(self._changes[k - 1]) if k > 0 else -2 ** 63
+        self._stable_until = int(self._changes[k]) if k < len(self._changes) else 2 ** 63
         return out
 
     def slots(self, names, cache_key: str | None = None) -> np.ndarray:
@@ -114,6 +131,8 @@ class Roster:
             i = self.index[name]
             if self.active[i] and self.answered_step[i] != self.step:
                 self.pending -= 1
+            if self.active[i]:
+                self._active_count -= 1
             self.lost[i] = True
             self.active[i] = False
             self.continuous[i] = 0.0

@@ -2,7 +2,7 @@
 
 Protocol (see ``msgs_doc/`` and the architecture page), coupling step k:
 
-1. publish the deck state at ``t_k`` on ``/bridge/deck`` and ``/clock``;
+1. publish the deck state at ``t_k`` on ``/bridge/deck``, then ``/clock``;
 2. wait until every active walker has answered with its mean foot force over
    ``[t_k, t_k + h)`` (batched per host on ``/crowd/foot_forces``, or per
    walker on ``/crowd/foot_force``);
@@ -101,6 +101,15 @@ class BridgeNode(Node):
         self.peak = abs(self.y)
         self._next_progress = 0.0
         self._ignored_replies = 0
+        # messages built once, refilled every step
+        self._clock_msg = Clock()
+        self._deck_msg = JointTrajectory()
+        self._deck_msg.header.frame_id = 'world'
+        self._deck_msg.joint_names = [protocol.DECK_JOINT]
+        self._deck_point = JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
+                                                accelerations=[0.0],
+                                                time_from_start=DurationMsg())
+        self._deck_msg.points = [self._deck_point]
 
     # -- parameters ---------------------------------------------------------
     def _value(self, name):
@@ -195,22 +204,17 @@ class BridgeNode(Node):
         if events:
             self._publish_events(events)
 
-        clock = Clock()
-        protocol.ns_to_stamp(t_ns, clock.clock)
-        self.clock_pub.publish(clock)
-
-        msg = JointTrajectory()
+        # The deck state first: the walkers wait for it; /clock is for
+        # everybody else and goes out while they compute.
+        msg, point = self._deck_msg, self._deck_point
         protocol.ns_to_stamp(t_ns, msg.header.stamp)
-        msg.header.frame_id = 'world'
-        msg.joint_names = [protocol.DECK_JOINT]
-        point = JointTrajectoryPoint()
-        point.positions = [self.y]
-        point.velocities = [self.v]
-        point.accelerations = [self.a]
-        point.time_from_start = DurationMsg()
-        msg.points = [point]
+        point.positions[0] = self.y
+        point.velocities[0] = self.v
+        point.accelerations[0] = self.a
         self.deck_pub.publish(msg)
         self.step_wall_start = time.monotonic()
+        protocol.ns_to_stamp(t_ns, self._clock_msg.clock)
+        self.clock_pub.publish(self._clock_msg)
 
         t = t_ns * 1e-9
         if t >= self._next_progress:

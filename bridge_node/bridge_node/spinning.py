@@ -4,8 +4,7 @@ rclpy's ``SingleThreadedExecutor.spin_once`` rebuilds its wait set in
 Python over every entity of every node on each call: ~0.5 ms here, more
 than the whole coupling step needs (profiled, see bench/RESULTS.md).  The
 co-simulation's nodes only have subscriptions in their hot path, so they
-wait on exactly those, the way rclpy's own ``wait_for_message`` does, and
-drain every ready subscription before waiting again.  Callbacks run in this
+wait on exactly those, the way rclpy's own ``wait_for_message`` does.  Callbacks run in this
 thread, one message at a time, as with the single-threaded executor.
 """
 
@@ -33,10 +32,11 @@ class SubscriptionSpinner:
         for sub in self.subscriptions:
             if sub.handle.pointer not in ready:
                 continue
-            while True:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
+            # One message per ready subscription: the wait set is level
+            # triggered, so the next wait returns at once if more are queued,
+            # and the lockstep's usual single message costs no second take.
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is not None:
                 sub.callback(taken[0])
                 handled += 1
         return handled

@@ -121,7 +121,8 @@ class HostNode(Node):
         self.finished = False
         self.last_t_ns = -1
         self._active = None
-        self._active_names: list[str] = []
+        self._reply = JointState()               # built once, refilled every step
+        self._reply.header.frame_id = self.get_name()
 
     def _wait_for_subscribers(self):
         """Do not send the first reply before the bridge (and recorder) match us."""
@@ -148,15 +149,15 @@ class HostNode(Node):
         reply = self.model.step(deck, self.h, active)
         if not active.any():
             return
+        out = self._reply
         if self._active is None or not np.array_equal(active, self._active):
             self._active = active
             self._active_idx = np.flatnonzero(active)
-            self._active_names = [self.names[i] for i in self._active_idx]
+            # the name list is checked element by element on assignment: only
+            # when someone joins or leaves
+            out.name = [self.names[i] for i in self._active_idx]
         idx = self._active_idx
-        out = JointState()
         out.header.stamp = msg.header.stamp
-        out.header.frame_id = self.get_name()
-        out.name = self._active_names
         out.position = array.array('d', reply.phase[idx].tobytes())
         out.velocity = array.array('d', reply.impulsive[idx].tobytes())
         out.effort = array.array('d', reply.continuous[idx].tobytes())
