@@ -105,12 +105,16 @@ def main():
         duration = 10.0 if n <= 300 else 5.0
         for per in sorted({1000, max(1, n // 2)} if n >= 100 else {1000}):
             for record in (True, False):
-                # best of `repeats`: throughput on a shared, noisy machine
+                # best of `repeats`, the co-simulation and the bare barrier
+                # interleaved: throughput on a shared machine drifts from run to
+                # run by more than the overhead being measured
                 repeats = 1 if n >= 3000 else args.repeats
-                r = max((cosim(n, per, duration, record) for _ in range(repeats)),
-                        key=lambda x: x['steps_per_second'])
-                b = max((bare(n, r['hosts'], 2000, listener=record) for _ in range(repeats)),
-                        key=lambda x: x['steps_per_second'])
+                ours, theirs = [], []
+                for _ in range(repeats):
+                    ours.append(cosim(n, per, duration, record))
+                    theirs.append(bare(n, ours[-1]['hosts'], 2000, listener=record))
+                r = max(ours, key=lambda x: x['steps_per_second'])
+                b = max(theirs, key=lambda x: x['steps_per_second'])
                 r['bare_steps_per_second'] = b['steps_per_second']
                 r['repeats'] = repeats
                 r['overhead'] = b['steps_per_second'] / r['steps_per_second'] - 1
@@ -119,7 +123,7 @@ def main():
     one = next(r for r in rows if r['N'] == 1 and r['record'])
     big = [r for r in rows if r['N'] >= 100 and r['hosts'] == 1 and r['record']]
     per_walker = [(r['host_rss_mib'] - one['host_rss_mib']) / (r['N'] - 1) for r in big]
-    write(rows, per_walker, big, args.quick)
+    write(rows, per_walker, big, args.quick, args.repeats)
 
 
 def slope(rows):
@@ -129,7 +133,7 @@ def slope(rows):
     return float(np.polyfit([r['N'] for r in rows], [r['us_per_step'] for r in rows], 1)[0])
 
 
-def write(rows, per_walker, big, quick):
+def write(rows, per_walker, big, quick, repeats):
     lines = [
         '## Co-simulation scaling (`bench/cosim_scaling.py`)', '',
         f'`bench/cosim_scaling.py{" --quick" if quick else ""}`, '
@@ -139,7 +143,8 @@ def write(rows, per_walker, big, quick):
         'message pattern (one JointTrajectory and one Clock out, one JointState per host '
         'back; for recorded rows one more process takes every deck and foot-force message '
         'and drops it, where crowdbridge writes them to MCAP) with no physics, in the same '
-        'session; each figure is the best of 3 runs (1 at N = 3000). '
+        f'session, interleaved with the co-simulation runs; each figure is the best of {repeats} '
+        'runs (1 at N = 3000). '
         '"overhead" = bare / co-simulation - 1.', '',
         '| N | hosts | recorded | steps/s | real-time factor | us/step | bare steps/s | '
         'overhead | discovery s | run wall s | host RSS MiB |',
