@@ -40,6 +40,7 @@ CROWD_SIZES = (1, 2, 5, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1
 OSCILLATING = 1e-3
 
 
+DAMPING_STEP = 0.04   # continuation step in damping scale from the undamped deck
 PAYS = 1e-7   # cost below the planar gait's by more than this: the oscillation pays off
 
 
@@ -143,8 +144,11 @@ def _oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30, sizes=
     """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping.
 
     The undamped gait comes from :func:`_undamped_branch` over ``sizes`` (or
-    from seeds at ``n`` alone); damping then rises in steps of at most 0.2x,
-    each gait found on the way kept for later curves at the same ``n``.
+    from seeds at ``n`` alone); damping then rises in steps of
+    ``DAMPING_STEP`` up to 0.2x and 2.5 times that beyond, each gait found on
+    the way kept for later curves at the same ``n``.  (Steps of 0.2x out of
+    the undamped deck end on a dearer branch at 0.2x damping, N >= 1250:
+    cost 0.361 where 0.04x steps find 0.329.)
     """
     base = dict(pedestrians=n, stiffness_scale=stiffness, min_step_width=min_width,
                 intervals=intervals)
@@ -156,13 +160,13 @@ def _oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30, sizes=
             Request('bridge', damping_scale=0.0, **base), pool=pool)
     start = max(d for d in known if d <= damping)
     sol = known[start]
-    steps = max(1, math.ceil((damping - start) / 0.2 - 1e-9))
-    for d in np.linspace(start, damping, steps + 1)[1:]:
-        nxt = optimize(Request('bridge', damping_scale=float(d), **base), guess=sol.w,
-                       near=False)
+    d = start
+    while d < damping:
+        d = min(damping, round(d + DAMPING_STEP * (1 if d < 0.2 - 1e-9 else 2.5), 12))
+        nxt = optimize(Request('bridge', damping_scale=d, **base), guess=sol.w, near=False)
         if nxt.success:
             sol = nxt
-            known[float(d)] = nxt
+            known[d] = nxt
     return sol
 
 
