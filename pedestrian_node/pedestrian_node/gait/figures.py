@@ -80,6 +80,8 @@ def figure_2a(frequencies=None, amplitudes=(0.0, 0.03, 0.07), speed=0.4, pool=No
     freqs = list(frequencies or np.round(np.arange(0.3, 0.901, 0.05), 3))
     rows = []
     mid = min(range(len(freqs)), key=lambda i: abs(freqs[i] - 0.4))
+    if progress:
+        progress(0, len(amplitudes))
     for n_done, a in enumerate(amplitudes):
         reqs = [Request('treadmill', speed=speed, stride_frequency=f, amplitude=a)
                 for f in freqs]
@@ -174,6 +176,8 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
                   intervals=30):
     """Cost and deck amplitude vs crowd size, one curve per (damping, stiffness)."""
     rows = []
+    if progress:
+        progress(0, len(curves))
     for n_done, (damping, stiffness) in enumerate(curves):
         reqs = [Request('bridge', pedestrians=n, damping_scale=damping,
                         stiffness_scale=stiffness, min_step_width=min_width,
