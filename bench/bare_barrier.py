@@ -82,7 +82,6 @@ def host(n, hosts, index):
     names = [f'ped_{index}_{i:04d}' for i in range(k)]
     zeros = array.array('d', bytes(8 * k))
     pub = node.create_publisher(JointState, '/bare/forces', QOS)
-    state = {'done': False}
 
     def on_deck(msg):
         out = JointState()
@@ -94,23 +93,23 @@ def host(n, hosts, index):
         pub.publish(out)
 
     node.create_subscription(JointTrajectory, '/bare/deck', on_deck, QOS)
-    node.create_subscription(JointTrajectory, '/bare/done',
-                             lambda m: state.update(done=True), QOS)
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
-    while not state['done']:
-        ex.spin_once(timeout_sec=0.1)
+    spin_until_done(node)
 
 
 def listener(n, hosts, index):
     node = rclpy.create_node('bare_listener')
-    state = {'done': False, 'taken': 0}
 
     def take(raw):
-        state['taken'] += 1
+        pass                                  # taken and dropped
 
     node.create_subscription(JointTrajectory, '/bare/deck', take, QOS, raw=True)
     node.create_subscription(JointState, '/bare/forces', take, QOS, raw=True)
+    spin_until_done(node)
+
+
+def spin_until_done(node):
+    """Spin ``node`` until the master says it is done."""
+    state = {'done': False}
     node.create_subscription(JointTrajectory, '/bare/done',
                              lambda m: state.update(done=True), QOS)
     ex = SingleThreadedExecutor()
