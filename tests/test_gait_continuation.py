@@ -6,7 +6,7 @@ import pytest
 
 from pedestrian_node.gait import figures
 from pedestrian_node.gait.continuation import midpoint
-from pedestrian_node.gait.optimize import Request, continue_from, optimize
+from pedestrian_node.gait.optimize import Request, optimize, solve_from
 
 
 def test_midpoint_halves_crowd_size_geometrically_and_the_rest_arithmetically():
@@ -33,7 +33,7 @@ def test_near_start_keeps_the_planar_optimum_on_a_heavy_deck():
     """
     planar = optimize(Request('ground'))
     for n in (1, 50, 200):
-        sol = continue_from(Request('bridge', pedestrians=n), planar.w)
+        sol = solve_from(Request('bridge', pedestrians=n), planar.w, near=True)
         assert sol.success, sol.status
         assert sol.iterations <= 20
         assert sol.summary['cost_of_transport'] == pytest.approx(

@@ -4,8 +4,9 @@ rclpy's ``SingleThreadedExecutor.spin_once`` rebuilds its wait set in
 Python over every entity of every node on each call: ~0.5 ms here, more
 than the whole coupling step needs (profiled, see bench/RESULTS.md).  The
 co-simulation's nodes only have subscriptions in their hot path, so they
-wait on exactly those, the way rclpy's own ``wait_for_message`` does.  Callbacks run in this
-thread, one message at a time, as with the single-threaded executor.
+wait on exactly those, the way rclpy's own ``wait_for_message`` does.
+Callbacks run in this thread, one message at a time, as with the
+single-threaded executor.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ from dataclasses import fields, replace
 import numpy as np
 
 from .ip_problem import Solution
-from .optimize import Request, continue_from, optimize, problem
+from .optimize import Request, optimize, problem, solve_from
 
 
 def _pass(requests, start, splits: int = 2):
@@ -55,12 +55,12 @@ def _follow(last: Request | None, req: Request, guess, splits: int = 2) -> Solut
     mid = midpoint(last, req) if last is not None and splits > 0 else None
     if mid is None:
         return optimize(req, guess=guess)
-    sol = continue_from(req, guess)
+    sol = solve_from(req, guess, near=True)
     if sol.success:
         return sol
     half = _follow(last, mid, guess, splits - 1)
-    if not half.success:
-        return optimize(req, guess=guess)
+    if not half.success:                  # the near start from guess already failed
+        return optimize(req, guess=guess, near=False)
     return _follow(mid, req, half.w, splits - 1)
 
 

@@ -33,14 +33,13 @@ PAPER = {
     's6': ['minimum step width 0.15: oscillating for all crowd sizes',
            'large N: same as without the constraint'],
 }
+
+DAMPING_STEP = 0.04   # continuation step in damping scale out of the undamped deck
 CROWD_SIZES = (1, 2, 5, 10, 50, 100, 200, 300, 400, 500, 600, 750, 1000, 1250, 1500, 2000)
 # A gait shakes the deck if it pushes sideways: step width above this (leg lengths).
 # Not the deck amplitude: at 0x damping a planar walker beside a freely swinging
 # deck is a periodic solution of any amplitude, at exactly the planar cost.
 OSCILLATING = 1e-3
-
-
-DAMPING_STEP = 0.04   # continuation step in damping scale from the undamped deck
 PAYS = 1e-7   # cost below the planar gait's by more than this: the oscillation pays off
 
 

@@ -159,15 +159,10 @@ def optimize_force_parameterised(req: Request, ip_seed: Solution | None = None,
     return sol
 
 
-def continue_from(req: Request, guess: np.ndarray) -> Solution:
-    """The optimum for ``req`` near ``guess``, a neighbouring optimum (no fallback)."""
+def solve_from(req: Request, guess: np.ndarray, near: bool = False) -> Solution:
+    """One IPOPT solve of ``req`` from ``guess``; ``near``: a neighbouring optimum."""
     prob = problem(req.structure)
-    return prob.solve(req.parameters_for(prob), guess, near=True)
-
-
-def _solve_seed(req: Request, w0: np.ndarray) -> Solution:
-    prob = problem(req.structure)
-    return prob.solve(req.parameters_for(prob), w0)
+    return prob.solve(req.parameters_for(prob), guess, near=near)
 
 
 def optimize(req: Request, guess: np.ndarray | Solution | None = None,
@@ -191,17 +186,13 @@ def optimize(req: Request, guess: np.ndarray | Solution | None = None,
         sol = prob.solve(p, guess, near=near)
         if sol.success or not near:
             return sol
-        # not a near step after all (no convergence in NEAR_ITERATIONS; left
-        # to run, it has ended on far, odd KKT points such as a limp at 30x
-        # the cost): IPOPT's default start decides
+        # not a near step after all (no convergence in NEAR_ITERATIONS):
+        # IPOPT's default start decides
         alt = prob.solve(p, guess)
-        if alt.success and (not sol.success or alt.summary['cost_of_transport'] <
-                            sol.summary['cost_of_transport']):
-            return alt
-        return sol
+        return alt if alt.success else sol
     best = None
     tried = seeds(req)[:max_seeds] if max_seeds else seeds(req)
-    solved = (pool.map(_solve_seed, [req] * len(tried), tried) if pool is not None
+    solved = (pool.map(solve_from, [req] * len(tried), tried) if pool is not None
               else (prob.solve(p, w0) for w0 in tried))
     for sol in solved:
         if sol.success and (best is None or not best.success or
