@@ -165,11 +165,16 @@ class BridgeNode(Node):
 
     # -- discovery ----------------------------------------------------------
     def discovery_complete(self) -> bool:
-        """Every expected host and the recorder are matched (DDS, not the graph cache)."""
-        recorder = 1 if self.expect_recorder else 0
-        return (self.deck_pub.get_subscription_count() >= self.expected_hosts + recorder
+        """Every expected host and the recorder are matched (DDS, not the graph cache).
+
+        Hosts subscribe to the events too, so the recorder's events reader is
+        only known matched when the count reaches hosts + recorder (counting
+        the recorder alone lost the first join event now and then).
+        """
+        readers = self.expected_hosts + (1 if self.expect_recorder else 0)
+        return (self.deck_pub.get_subscription_count() >= readers
                 and self.batch_sub.get_publisher_count() >= self.expected_hosts
-                and self.events_pub.get_subscription_count() >= recorder)
+                and self.events_pub.get_subscription_count() >= readers)
 
     def wait_for_discovery(self, executor) -> bool:
         start = time.monotonic()
