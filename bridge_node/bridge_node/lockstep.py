@@ -49,7 +49,7 @@ class Roster:
         self.step = -1
         self.step_ns = 0
         self.pending = 0
-        self._slots_cache: dict[str, tuple[list[str], np.ndarray]] = {}
+        self._slots_cache: dict[str, tuple[tuple[str, ...], np.ndarray]] = {}
         # times at which someone joins or leaves: between them the active set
         # stands (unless a walker is lost) and begin_step has nothing to update
         self._changes = np.unique(np.concatenate([self.join_ns, self.leave_ns]))
@@ -88,16 +88,18 @@ class Roster:
         """Roster slots of ``names`` (-1 for names not in the roster).
 
         A host sends the same name list every step; with ``cache_key`` the
-        lookup is done once per host.
+        lookup is done once per host (and the comparison is skipped when the
+        caller passes the very tuple it passed before).
         """
+        names = tuple(names)
         if cache_key is not None:
             cached = self._slots_cache.get(cache_key)
-            if cached is not None and cached[0] == names:
+            if cached is not None and (cached[0] is names or cached[0] == names):
                 return cached[1]
         idx = np.fromiter((self.index.get(n, -1) for n in names), dtype=np.int64,
                           count=len(names))
         if cache_key is not None:
-            self._slots_cache[cache_key] = (list(names), idx)
+            self._slots_cache[cache_key] = (names, idx)
         return idx
 
     def answer(self, slots: np.ndarray, t_ns: int, continuous, impulsive) -> int:
@@ -106,15 +108,17 @@ class Roster:
             return 0
         continuous = np.asarray(continuous, dtype=float)
         impulsive = np.asarray(impulsive, dtype=float)
-        known = slots >= 0
-        s = slots[known]
-        ok = self.active[s] & (self.answered_step[s] != self.step)
-        take = s[ok]
-        self.answered_step[take] = self.step
-        self.continuous[take] = continuous[known][ok]
-        self.impulsive[take] = impulsive[known][ok]
-        self.pending -= int(take.size)
-        return int(take.size)
+        if slots.min() < 0:                  # names not in the roster: ignored
+            known = slots >= 0
+            slots, continuous, impulsive = slots[known], continuous[known], impulsive[known]
+        ok = self.active[slots] & (self.answered_step[slots] != self.step)
+        if not ok.all():                     # inactive, lost or already answered
+            slots, continuous, impulsive = slots[ok], continuous[ok], impulsive[ok]
+        self.answered_step[slots] = self.step
+        self.continuous[slots] = continuous
+        self.impulsive[slots] = impulsive
+        self.pending -= int(slots.size)
+        return int(slots.size)
 
     @property
     def complete(self) -> bool:

@@ -39,6 +39,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from . import protocol
 from .deck import DeckIntegrator, DeckParameters
+from .force_batch import BatchReader
 from .lockstep import Roster
 from .spinning import SubscriptionSpinner
 
@@ -83,8 +84,11 @@ class BridgeNode(Node):
                                                protocol.CLOCK.qos_profile)
         self.events_pub = self.create_publisher(DiagnosticArray, protocol.EVENTS.name,
                                                 protocol.EVENTS.qos_profile)
+        # taken serialised: the reader decodes a host's names only when they change
+        self.batch_reader = BatchReader()
         self.batch_sub = self.create_subscription(
-            JointState, protocol.FOOT_FORCES.name, self._on_batch, protocol.FOOT_FORCES.qos_profile)
+            JointState, protocol.FOOT_FORCES.name, self._on_batch,
+            protocol.FOOT_FORCES.qos_profile, raw=True)
         self.single_sub = self.create_subscription(
             WrenchStamped, protocol.FOOT_FORCE.name, self._on_single,
             protocol.FOOT_FORCE.qos_profile)
@@ -239,10 +243,10 @@ class BridgeNode(Node):
             return
         self._begin_step()
 
-    def _on_batch(self, msg: JointState):
-        t_ns = protocol.stamp_to_ns(msg.header.stamp)
-        slots = self.roster.slots(msg.name, cache_key=msg.header.frame_id)
-        self.roster.answer(slots, t_ns, msg.effort, msg.velocity)
+    def _on_batch(self, data: bytes):
+        batch = self.batch_reader.read(data)
+        slots = self.roster.slots(batch.name, cache_key=batch.frame_id)
+        self.roster.answer(slots, batch.stamp_ns, batch.effort, batch.velocity)
         if self.roster.complete and not self.done:
             self._complete_step()
 

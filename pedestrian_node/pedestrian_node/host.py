@@ -7,7 +7,9 @@ node).  The host node (``/crowd/host_000``) gathers them into one array-based
 ``/bridge/deck`` answers with one batched ``sensor_msgs/JointState`` on
 ``/crowd/foot_forces`` carrying every active walker's foot force: one message
 per host per step keeps the barrier cost independent of the crowd size
-(``shared/docs/ros2_notes.md``).
+(``shared/docs/ros2_notes.md``).  The reply is written as CDR bytes by
+:class:`~bridge_node.force_batch.BatchWriter`, which keeps the name list's
+bytes between steps.
 
 The host ends by itself when the bridge publishes ``finished`` on
 ``/crowd/events``, and on SIGINT or SIGTERM.
@@ -15,7 +17,6 @@ The host ends by itself when the bridge publishes ``finished`` on
 
 from __future__ import annotations
 
-import array
 import math
 import signal
 import sys
@@ -32,6 +33,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from bridge_node import protocol
+from bridge_node.force_batch import BatchWriter
 from bridge_node.spinning import SubscriptionSpinner
 
 from .models import DeckSample, model_class
@@ -121,8 +123,7 @@ class HostNode(Node):
         self.finished = False
         self.last_t_ns = -1
         self._active = None
-        self._reply = JointState()               # built once, refilled every step
-        self._reply.header.frame_id = self.get_name()
+        self._reply = BatchWriter(self.get_name())   # name bytes kept between steps
 
     def _wait_for_subscribers(self):
         """Do not send the first reply before the bridge (and recorder) match us."""
@@ -151,17 +152,17 @@ class HostNode(Node):
             return
         out = self._reply
         if self._active is None or not np.array_equal(active, self._active):
+            # someone joined or left: new name list
             self._active = active
-            self._active_idx = np.flatnonzero(active)
-            # the name list is checked element by element on assignment: only
-            # when someone joins or leaves
-            out.name = [self.names[i] for i in self._active_idx]
+            self._active_idx = None if active.all() else np.flatnonzero(active)
+            out.set_names(self.names if self._active_idx is None
+                          else [self.names[i] for i in self._active_idx])
         idx = self._active_idx
-        out.header.stamp = msg.header.stamp
-        out.position = array.array('d', reply.phase[idx].tobytes())
-        out.velocity = array.array('d', reply.impulsive[idx].tobytes())
-        out.effort = array.array('d', reply.continuous[idx].tobytes())
-        self.force_pub.publish(out)
+        if idx is None:
+            data = out.encode(t_ns, reply.phase, reply.impulsive, reply.continuous)
+        else:
+            data = out.encode(t_ns, reply.phase[idx], reply.impulsive[idx], reply.continuous[idx])
+        self.force_pub.publish(data)
 
     def _on_events(self, msg: DiagnosticArray):
         if any(s.name == '/bridge' and s.message == protocol.EVENT_FINISHED for s in msg.status):

@@ -1,0 +1,176 @@
+"""The batched foot-force reply (``sensor_msgs/JointState``) as CDR bytes.
+
+A host answers every coupling step with one ``JointState`` whose ``name``
+list (the walkers on the deck) changes only when someone joins or leaves.
+rclpy converts that list between Python and C on every publish and every
+take: at N = 1000, ~110 us to serialise and ~120 us to deserialise (here,
+``bench/RESULTS.md``), a third of the bare barrier's whole step.  So the
+hosts write, and the bridge reads, the serialised message directly:
+
+* :class:`BatchWriter` keeps the bytes of the header and name list and only
+  rewrites the stamp and the three float arrays;
+* :class:`BatchReader` compares the name list's bytes with the sender's
+  previous ones and decodes the names only when they differ.
+
+The bytes are the standard ROS 2 CDR encoding (XCDR1, little endian, as
+``rmw_fastrtps`` writes it): any ROS 2 node, the recorder, ``rosbags`` and
+``mcap_ros2`` read them as an ordinary ``JointState``, and the reader falls
+back to rclpy's deserialiser for any other encoding.  Padding is written as
+zeros, so a recording is byte-for-byte reproducible.
+
+Layout (offsets after the 4-byte encapsulation header; each field aligned to
+its own size): ``int32 sec, uint32 nanosec, string frame_id,
+uint32 n + n strings name, uint32 n + n float64 position, velocity, effort``;
+a string is ``uint32 length`` (with the terminating NUL) then its bytes and
+the NUL.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+ENCAPSULATION = b'\x00\x01\x00\x00'      # CDR, little endian
+_HEAD = 4                                 # alignment counts from here
+_U32 = struct.Struct('<I')
+_STAMP = struct.Struct('<iI')
+
+
+def _align(offset: int, size: int) -> int:
+    """``offset`` (in the buffer) moved up to a multiple of ``size`` after the header."""
+    return offset + (-(offset - _HEAD)) % size
+
+
+def _strings_size(strings, offset: int) -> int:
+    """End offset of a CDR sequence of ``strings`` whose count is at ``offset`` or after."""
+    offset = _align(offset, 4) + 4
+    for s in strings:
+        offset = _align(offset, 4) + 4 + len(s.encode()) + 1
+    return offset
+
+
+class _Template:
+    """A CDR buffer under construction: fields appended at their alignment."""
+
+    def __init__(self):
+        self.buf = bytearray(ENCAPSULATION)
+
+    def _at(self, size: int) -> int:
+        offset = _align(len(self.buf), size)
+        self.buf.extend(bytes(offset - len(self.buf)))     # zero padding
+        return offset
+
+    def u32(self, value: int) -> int:
+        offset = self._at(4)
+        self.buf.extend(_U32.pack(value))
+        return offset
+
+    def string(self, s: str) -> None:
+        data = s.encode() + b'\0'
+        self.u32(len(data))
+        self.buf.extend(data)
+
+    def float64s(self, n: int) -> int:
+        """A sequence of ``n`` float64 (zeros); returns where its values start."""
+        self.u32(n)
+        offset = self._at(8) if n else len(self.buf)
+        self.buf.extend(bytes(8 * n))
+        return offset
+
+
+@dataclass(frozen=True)
+class Batch:
+    """One decoded reply.  ``name`` is the same tuple object while it is unchanged."""
+
+    stamp_ns: int
+    frame_id: str
+    name: tuple[str, ...]
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class BatchWriter:
+    """Serialises one host's replies; the header and name bytes are kept."""
+
+    def __init__(self, frame_id: str):
+        self.frame_id = frame_id
+        self.set_names([])
+
+    def set_names(self, names) -> None:
+        """The walkers of the following replies (arrays parallel to ``names``)."""
+        self.names = list(names)
+        t = _Template()
+        t.u32(0)                                   # header.stamp.sec
+        t.u32(0)                                   # header.stamp.nanosec
+        t.string(self.frame_id)
+        t.u32(len(self.names))
+        for s in self.names:
+            t.string(s)
+        n = len(self.names)
+        starts = [t.float64s(n) for _ in range(3)]  # position, velocity, effort
+        self._buf = t.buf
+        self._views = [np.frombuffer(t.buf, dtype='<f8', count=n, offset=at) for at in starts]
+
+    def encode(self, stamp_ns: int, position, velocity, effort) -> bytes:
+        """The serialised ``JointState`` of one step (arrays in name order)."""
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        _STAMP.pack_into(self._buf, _HEAD, sec, nanosec)
+        for view, values in zip(self._views, (position, velocity, effort), strict=True):
+            view[:] = values
+        return bytes(self._buf)
+
+
+class BatchReader:
+    """Decodes replies; each sender's name list is decoded only when it changes."""
+
+    def __init__(self):
+        self._names: dict[str, tuple[int, bytes, tuple[str, ...]]] = {}
+
+    def read(self, data: bytes) -> Batch:
+        """Decode serialised ``JointState`` bytes (any valid CDR: odd ones via rclpy)."""
+        try:
+            return self._read_fast(data)
+        except (ValueError, struct.error, UnicodeDecodeError):
+            return self._read_slow(data)
+
+    def _read_fast(self, data: bytes) -> Batch:
+        if data[:4] != ENCAPSULATION:
+            raise ValueError('not little-endian XCDR1')
+        sec, nanosec = _STAMP.unpack_from(data, _HEAD)
+        (length,) = _U32.unpack_from(data, _HEAD + 8)
+        start = _HEAD + 12
+        if length < 1 or start + length > len(data):
+            raise ValueError('bad frame_id')
+        frame_id = data[start:start + length - 1].decode()
+        names_at = _align(start + length, 4)
+        cached = self._names.get(frame_id)
+        if cached is not None and cached[0] == names_at and \
+                data[names_at:names_at + len(cached[1])] == cached[1]:
+            names, end = cached[2], names_at + len(cached[1])
+        else:
+            names = tuple(deserialize_message(data, JointState).name)
+            end = _strings_size(names, names_at)
+            self._names[frame_id] = (names_at, data[names_at:end], names)
+        arrays = []
+        for _ in range(3):
+            count_at = _align(end, 4)
+            (n,) = _U32.unpack_from(data, count_at)
+            data_at = _align(count_at + 4, 8) if n else count_at + 4
+            if data_at + 8 * n > len(data):
+                raise ValueError('array beyond the end of the message')
+            arrays.append(np.frombuffer(data, dtype='<f8', count=n, offset=data_at))
+            end = data_at + 8 * n
+        return Batch(sec * 1_000_000_000 + nanosec, frame_id, names, *arrays)
+
+    @staticmethod
+    def _read_slow(data: bytes) -> Batch:
+        msg = deserialize_message(data, JointState)
+        return Batch(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+                     msg.header.frame_id, tuple(msg.name),
+                     *(np.asarray(a, dtype=float) for a in (msg.position, msg.velocity,
+                                                             msg.effort)))

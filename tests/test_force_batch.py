@@ -1,0 +1,87 @@
+"""The batched foot-force reply written and read as CDR bytes, against rclpy's own codec."""
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from bridge_node.force_batch import BatchReader, BatchWriter
+
+# name lists and frame ids of every length mod 4 and 8, so every padding case occurs
+NAME_LISTS = ([], ['a'], ['ab', 'c'], ['ped_0001', 'xxxxxxx', 'é'],
+              [f'ped_{i:04d}' for i in range(300)])
+FRAME_IDS = ('', 'h', 'host_000', 'host_0001')
+
+
+def arrays(n, seed):
+    return np.random.default_rng(seed).normal(size=(3, n))
+
+
+@pytest.mark.parametrize('frame_id', FRAME_IDS)
+@pytest.mark.parametrize('names', NAME_LISTS, ids=len)
+def test_written_bytes_are_the_joint_state_rclpy_reads(names, frame_id):
+    writer = BatchWriter(frame_id)
+    writer.set_names(names)
+    position, velocity, effort = arrays(len(names), 1)
+    msg = deserialize_message(writer.encode(12_345_678_901, position, velocity, effort),
+                              JointState)
+    assert msg.header.frame_id == frame_id and list(msg.name) == names
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_678_901)
+    assert np.array_equal(msg.position, position)
+    assert np.array_equal(msg.velocity, velocity)
+    assert np.array_equal(msg.effort, effort)
+    if names:       # rclpy pads empty arrays with spare bytes at the end; otherwise same size
+        assert len(writer.encode(0, position, velocity, effort)) == len(serialize_message(msg))
+
+
+@pytest.mark.parametrize('frame_id', FRAME_IDS)
+@pytest.mark.parametrize('names', NAME_LISTS, ids=len)
+def test_the_reader_decodes_what_rclpy_writes(names, frame_id):
+    msg = JointState(name=names)
+    msg.header.frame_id = frame_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 7
+    msg.position, msg.velocity, msg.effort = (list(a) for a in arrays(len(names), 2))
+    reader = BatchReader()
+    for _ in range(2):                    # decoding the names, then from the cache
+        batch = reader.read(serialize_message(msg))
+        assert batch.stamp_ns == 3_000_000_007 and batch.frame_id == frame_id
+        assert batch.name == tuple(names)
+        assert np.array_equal(batch.position, msg.position)
+        assert np.array_equal(batch.velocity, msg.velocity)
+        assert np.array_equal(batch.effort, msg.effort)
+
+
+def test_the_bytes_depend_only_on_the_content():
+    writer = BatchWriter('host_000')
+    writer.set_names(['ped_0000', 'ped_0001'])
+    a = writer.encode(10, *arrays(2, 3))
+    writer.encode(20, *arrays(2, 4))
+    assert writer.encode(10, *arrays(2, 3)) == a
+    other = BatchWriter('host_000')
+    other.set_names(['ped_0000', 'ped_0001'])
+    assert other.encode(10, *arrays(2, 3)) == a
+
+
+def test_unchanged_names_come_back_as_the_same_tuple_and_changes_are_seen():
+    writer, reader = BatchWriter('host_000'), BatchReader()
+    sequence = (['a', 'b'], ['a', 'b'], ['a', 'b', 'c'], ['a', 'bb'], ['a', 'bb'], ['a'])
+    previous = None
+    for k, names in enumerate(sequence):
+        writer.set_names(names)
+        values = arrays(len(names), k)
+        batch = reader.read(writer.encode(k, *values))
+        assert batch.name == tuple(names)
+        assert np.array_equal(batch.effort, values[2])
+        if k > 0 and names == sequence[k - 1]:
+            assert batch.name is previous
+        previous = batch.name
+
+
+def test_senders_are_cached_apart():
+    reader = BatchReader()
+    one, two = BatchWriter('host_000'), BatchWriter('host_001')
+    one.set_names(['ped_0000', 'ped_0001'])
+    two.set_names(['ped_0002'])
+    for _ in range(2):
+        assert reader.read(one.encode(0, *arrays(2, 0))).name == ('ped_0000', 'ped_0001')
+        assert reader.read(two.encode(0, *arrays(1, 0))).name == ('ped_0002',)
