@@ -76,3 +76,52 @@ def test_order_parameter():
 def test_unknown_model_is_refused_by_name():
     with pytest.raises(ValueError, match='known models: oscillator'):
         model_class('energy_optimal_v0')
+
+
+def textbook_step(theta, omega, ca, alpha, psi, w0, h, g):
+    """Classical RK4 of theta' = Omega + C A sin(Psi + w0 t - theta + alpha), Simpson force."""
+    def rate(dt, th):
+        return omega + ca * np.sin(psi + w0 * dt - th + alpha)
+    k1 = rate(0.0, theta)
+    k2 = rate(h / 2, theta + h / 2 * k1)
+    k3 = rate(h / 2, theta + h / 2 * k2)
+    k4 = rate(h, theta + h * k3)
+    end = theta + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    force = g * (np.sin(theta) + 4 * np.sin(theta + h / 2 * k2) + np.sin(end)) / 6
+    return end, force
+
+
+def test_the_in_place_step_is_classical_rk4_with_simpson_force():
+    rng = np.random.default_rng(5)
+    n, w0, h = 50, 6.47, 0.01
+    omega = rng.normal(w0, 0.63, n)
+    c = OscillatorCrowd({'lateral_frequency': omega, 'initial_phase': rng.uniform(0, 6, n),
+                         'force_amplitude': rng.uniform(20, 40, n),
+                         'coupling': rng.uniform(8, 24, n),
+                         'phase_lag': rng.uniform(0, 3, n)}, w0)
+    theta = c.theta.copy()
+    for k in range(400):
+        y, v = 0.05 * math.sin(0.9 * w0 * k * h), 0.05 * 0.9 * w0 * math.cos(0.9 * w0 * k * h)
+        active = rng.uniform(size=n) < 0.8
+        reply = c.step(DeckSample(k * h, y, v, 0.0), h, active)
+        end, force = textbook_step(theta, omega, c.CA_scale * math.hypot(y, v / w0), c.alpha,
+                                   math.atan2(w0 * y, v), w0, h, c.G)
+        theta = np.where(active, np.mod(end, 2 * math.pi), theta)
+        assert reply.continuous == pytest.approx(np.where(active, force, 0.0), abs=1e-11)
+        assert np.abs(np.angle(np.exp(1j * (reply.phase - theta)))).max() < 1e-11
+
+
+def test_phases_stay_in_one_turn_whatever_they_start_at_or_whichever_way_they_run():
+    # A deck held at y = 5 cm (Psi = pi/2) with this phase lag pulls every phase
+    # to -0.28 rad: walker 0 runs backwards through 0, walkers 1-2 start outside [0, 2 pi).
+    n = 3
+    c = OscillatorCrowd({'lateral_frequency': np.array([0.5, 6.0, 6.0]),
+                         'initial_phase': np.array([0.2, 20.0, -1.0]),
+                         'force_amplitude': np.full(n, 30.0), 'coupling': np.full(n, 400.0),
+                         'phase_lag': np.full(n, -math.pi / 2 - 0.3)}, 6.47)
+    wrapped = False
+    for k in range(200):
+        reply = c.step(DeckSample(k * 0.01, 0.05, 0.0, 0.0), 0.01, np.ones(n, bool))
+        assert np.all((reply.phase >= 0.0) & (reply.phase < 2 * math.pi)), reply.phase
+        wrapped |= reply.phase[0] > math.pi
+    assert wrapped

@@ -47,31 +47,82 @@ class OscillatorCrowd(CrowdModel):
 
     def __init__(self, walkers, deck_natural_frequency):
         super().__init__(walkers, deck_natural_frequency)
-        self.theta = np.array(walkers['initial_phase'], dtype=float)
+        self.theta = np.mod(np.array(walkers['initial_phase'], dtype=float), TWO_PI)
         self.omega = np.asarray(walkers['lateral_frequency'], dtype=float)
         self.G = np.asarray(walkers['force_amplitude'], dtype=float)
         self.CA_scale = np.asarray(walkers['coupling'], dtype=float)
         self.alpha = np.asarray(walkers['phase_lag'], dtype=float)
+        self._G6 = self.G / 6.0
+        self._sin_theta = np.sin(self.theta)    # carried over from the previous step's end
+        # work arrays, reused every step: a host calls this once per coupling
+        # step for hundreds of walkers, where numpy's per-call cost dominates
+        self._buf = np.empty((6, self.count))
+        self._drift_h = None
 
     def step(self, deck: DeckSample, h: float, active: np.ndarray) -> CrowdReply:
+        """One classical RK4 step of every phase, written out in place.
+
+        With ``s_j = sin(Psi + alpha + Omega_0 tau_j - theta_j)`` at the four
+        RK stages, ``k_j = Omega + C A s_j``, so the stage phases and the end
+        phase only need ``theta + c Omega h`` and ``C A h s_j``.
+        """
         w0 = self.deck_natural_frequency
         amplitude = math.hypot(deck.position, deck.velocity / w0)
         psi = math.atan2(w0 * deck.position, deck.velocity)
-        ca = self.CA_scale * amplitude
-        omega, alpha, th = self.omega, self.alpha, self.theta
+        if self._drift_h != h:            # Omega h/2 and Omega h, per walker
+            self._drift_h = h
+            self._half_drift = 0.5 * h * self.omega
+            self._drift = h * self.omega
+        th = self.theta
+        c0, cah, half, s, mid, tmp = self._buf
+        np.add(self.alpha, psi, out=c0)                       # Psi + alpha at t_k
+        np.multiply(self.CA_scale, amplitude * h, out=cah)    # C A h
+        np.multiply(cah, 0.5, out=half)
+        a = th + self._half_drift
 
-        def rate(dt, theta):
-            return omega + ca * np.sin(psi + w0 * dt - theta + alpha)
+        np.subtract(c0, th, out=tmp)
+        np.sin(tmp, out=s)                                    # s1
+        np.multiply(half, s, out=tmp)
+        np.add(a, tmp, out=tmp)                               # theta at stage 2
+        acc = s.copy()                                        # s1 + 2 s2 + 2 s3 + s4
+        c0 += 0.5 * h * w0                                    # deck phase at t_k + h/2
+        np.subtract(c0, tmp, out=tmp)
+        np.sin(tmp, out=s)                                    # s2
+        acc += 2.0 * s
+        np.multiply(half, s, out=mid)
+        mid += a                                              # theta at stage 3 = RK midpoint
+        np.subtract(c0, mid, out=tmp)
+        np.sin(tmp, out=s)                                    # s3
+        acc += 2.0 * s
+        b = th + self._drift
+        np.multiply(cah, s, out=tmp)
+        tmp += b                                              # theta at stage 4
+        c0 += 0.5 * h * w0                                    # deck phase at t_k + h
+        np.subtract(c0, tmp, out=tmp)
+        np.sin(tmp, out=s)                                    # s4
+        acc += s
+        acc *= cah
+        acc *= 1.0 / 6.0
+        th_end = np.add(b, acc, out=acc)
 
-        k1 = rate(0.0, th)
-        k2 = rate(0.5 * h, th + 0.5 * h * k1)
-        k3 = rate(0.5 * h, th + 0.5 * h * k2)
-        k4 = rate(h, th + h * k3)
-        th_mid = th + 0.5 * h * k2
-        th_end = th + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        force = self.G * (np.sin(th) + 4.0 * np.sin(th_mid) + np.sin(th_end)) / 6.0
+        # mean force over the step: Simpson on G sin(theta) at start, midpoint, end
+        np.sin(mid, out=mid)
+        mid *= 4.0
+        force = mid + self._sin_theta
+        sin_end = np.sin(th_end)
+        force += sin_end
+        force *= self._G6
 
-        self.theta = np.where(active, np.mod(th_end, TWO_PI), th)
-        continuous = np.where(active, force, 0.0)
+        # back into [0, 2 pi): usually a phase just went past 2 pi
+        np.subtract(th_end, TWO_PI, out=th_end, where=th_end >= TWO_PI)
+        if th_end.min() < 0.0 or th_end.max() >= TWO_PI:    # backwards, or a huge step
+            np.mod(th_end, TWO_PI, out=th_end)
+        if active.all():
+            self.theta, self._sin_theta = th_end, sin_end
+            continuous = force
+        else:
+            self.theta = np.where(active, th_end, th)
+            self._sin_theta = np.where(active, sin_end, self._sin_theta)
+            continuous = np.where(active, force, 0.0)
         return CrowdReply(phase=self.theta.copy(), continuous=continuous,
                           impulsive=np.zeros_like(continuous))
