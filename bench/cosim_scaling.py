@@ -145,6 +145,10 @@ def write(rows, per_walker, big, quick, repeats):
         'and drops it, where crowdbridge writes them to MCAP) with no physics, in the same '
         f'session, interleaved with the co-simulation runs; each figure is the best of {repeats} '
         'runs (1 at N = 3000). '
+        'The bare barrier converts its messages with rclpy every step, the names '
+        'included; crowdbridge writes and reads the foot-force batch as CDR bytes with '
+        'the name list encoded once per join or leave (`bridge_node/force_batch.py`), '
+        'which is where a negative overhead comes from. '
         '"overhead" = bare / co-simulation - 1.', '',
         '| N | hosts | recorded | steps/s | real-time factor | us/step | bare steps/s | '
         'overhead | discovery s | run wall s | host RSS MiB |',
