@@ -8,8 +8,13 @@ arrays; the master waits for all H answers, then steps.  With a listener
 foot-force message, serialised, and drops it.  No physics, no bookkeeping,
 no file.
 
-    python bare_barrier.py master N H STEPS [--listener]
-    python bare_barrier.py host N H INDEX
+With ``--bytes`` the hosts publish their reply as CDR bytes written by
+crowdbridge's ``BatchWriter`` (names encoded once) and the master takes it
+serialised, as crowdbridge does: the messaging without the walkers' physics
+and the bridge's bookkeeping.
+
+    python bare_barrier.py master N H STEPS [--listener] [--bytes]
+    python bare_barrier.py host N H INDEX [--bytes]
     python bare_barrier.py listener N H 0
 """
 
@@ -25,10 +30,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from bridge_node.force_batch import BatchWriter
+
 QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def master(n, hosts, steps, listener=False):
+def master(n, hosts, steps, listener=False, as_bytes=False):
     node = rclpy.create_node('bare_master')
     pub = node.create_publisher(JointTrajectory, '/bare/deck', QOS)
     clock_pub = node.create_publisher(Clock, '/bare/clock', QOS)
@@ -54,7 +61,7 @@ def master(n, hosts, steps, listener=False):
             if state['k'] < steps:
                 publish()
 
-    sub = node.create_subscription(JointState, '/bare/forces', on_reply, QOS)
+    sub = node.create_subscription(JointState, '/bare/forces', on_reply, QOS, raw=as_bytes)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     t0 = time.monotonic()
@@ -76,12 +83,18 @@ def master(n, hosts, steps, listener=False):
     print(json.dumps({'steps_per_second': steps / wall, 'discovery_seconds': discovery}))
 
 
-def host(n, hosts, index):
+def host(n, hosts, index, as_bytes=False):
     node = rclpy.create_node(f'bare_host_{index}')
     k = n // hosts + (1 if index < n % hosts else 0)
     names = [f'ped_{index}_{i:04d}' for i in range(k)]
     zeros = array.array('d', bytes(8 * k))
     pub = node.create_publisher(JointState, '/bare/forces', QOS)
+    writer = BatchWriter(f'bare_host_{index}')
+    writer.set_names(names)
+
+    def on_deck_bytes(msg):
+        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        pub.publish(writer.encode(t_ns, zeros, zeros, zeros))
 
     def on_deck(msg):
         out = JointState()
@@ -92,7 +105,8 @@ def host(n, hosts, index):
         out.effort = zeros
         pub.publish(out)
 
-    node.create_subscription(JointTrajectory, '/bare/deck', on_deck, QOS)
+    node.create_subscription(JointTrajectory, '/bare/deck',
+                             on_deck_bytes if as_bytes else on_deck, QOS)
     spin_until_done(node)
 
 
@@ -121,8 +135,11 @@ def spin_until_done(node):
 if __name__ == '__main__':
     rclpy.init()
     role, a, b, c = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+    as_bytes = '--bytes' in sys.argv
     if role == 'master':
-        master(a, b, c, listener='--listener' in sys.argv)
+        master(a, b, c, listener='--listener' in sys.argv, as_bytes=as_bytes)
+    elif role == 'host':
+        host(a, b, c, as_bytes=as_bytes)
     else:
-        {'host': host, 'listener': listener}[role](a, b, c)
+        listener(a, b, c)
     rclpy.try_shutdown()

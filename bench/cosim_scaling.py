@@ -77,16 +77,18 @@ def cosim(n, per_process, duration, record):
             'host_rss_mib': sum(hosts), 'us_per_step': 1e6 / sm['steps_per_second']}
 
 
-def bare(n, hosts, steps, listener=False):
-    """The bare barrier; ``listener``: plus a process taking what the recorder records."""
+def bare(n, hosts, steps, listener=False, as_bytes=False):
+    """The bare barrier; ``listener``: plus a process taking what the recorder records;
+    ``as_bytes``: the replies written and taken as bytes, as crowdbridge does."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     script = str(HERE / 'bare_barrier.py')
+    flags = ['--bytes'] if as_bytes else []
     roles = [('host', i) for i in range(hosts)] + ([('listener', 0)] if listener else [])
-    procs = [subprocess.Popen([sys.executable, script, role, str(n), str(hosts), str(i)],
+    procs = [subprocess.Popen([sys.executable, script, role, str(n), str(hosts), str(i)] + flags,
                               env=env) for role, i in roles]
     try:
         out = subprocess.run([sys.executable, script, 'master', str(n), str(hosts), str(steps)]
-                             + (['--listener'] if listener else []),
+                             + (['--listener'] if listener else []) + flags,
                              env=env, capture_output=True, text=True, timeout=600)
         return json.loads(out.stdout.strip().splitlines()[-1])
     finally:
@@ -109,15 +111,20 @@ def main():
                 # interleaved: throughput on a shared machine drifts from run to
                 # run by more than the overhead being measured
                 repeats = 1 if n >= 3000 else args.repeats
-                ours, theirs = [], []
+                ours, theirs, theirs_bytes = [], [], []
                 for _ in range(repeats):
                     ours.append(cosim(n, per, duration, record))
-                    theirs.append(bare(n, ours[-1]['hosts'], 2000, listener=record))
+                    hosts = ours[-1]['hosts']
+                    theirs.append(bare(n, hosts, 2000, listener=record))
+                    theirs_bytes.append(bare(n, hosts, 2000, listener=record, as_bytes=True))
                 r = max(ours, key=lambda x: x['steps_per_second'])
-                b = max(theirs, key=lambda x: x['steps_per_second'])
-                r['bare_steps_per_second'] = b['steps_per_second']
+                best = max(x['steps_per_second'] for x in theirs)
+                best_bytes = max(x['steps_per_second'] for x in theirs_bytes)
+                r['bare_steps_per_second'] = best
+                r['bare_bytes_steps_per_second'] = best_bytes
                 r['repeats'] = repeats
-                r['overhead'] = b['steps_per_second'] / r['steps_per_second'] - 1
+                r['overhead'] = best / r['steps_per_second'] - 1
+                r['overhead_vs_bytes'] = best_bytes / r['steps_per_second'] - 1
                 rows.append(r)
                 print(json.dumps(r), flush=True)
     one = next(r for r in rows if r['N'] == 1 and r['record'])
@@ -149,16 +156,19 @@ def write(rows, per_walker, big, quick, repeats):
         'included; crowdbridge writes and reads the foot-force batch as CDR bytes with '
         'the name list encoded once per join or leave (`bridge_node/force_batch.py`), '
         'which is where a negative overhead comes from. '
-        '"overhead" = bare / co-simulation - 1.', '',
+        '"overhead" = bare / co-simulation - 1 (the target, <= 30 %). "bytes" is the bare '
+        'barrier sending those same bytes (`bare_barrier.py --bytes`): what is left over it '
+        'is the walkers\' physics and the bridge\'s bookkeeping.', '',
         '| N | hosts | recorded | steps/s | real-time factor | us/step | bare steps/s | '
-        'overhead | discovery s | run wall s | host RSS MiB |',
-        '|---|---|---|---|---|---|---|---|---|---|---|']
+        'overhead | bytes steps/s | over bytes | discovery s | run wall s | host RSS MiB |',
+        '|---|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         lines.append(
             f"| {r['N']} | {r['hosts']} | {'yes' if r['record'] else 'no'} | "
             f"{r['steps_per_second']:.0f} | {r['real_time_factor']:.1f} | "
             f"{r['us_per_step']:.0f} | {r['bare_steps_per_second']:.0f} | "
-            f"{r['overhead']:+.0%} | {r['discovery_seconds']:.2f} | "
+            f"{r['overhead']:+.0%} | {r['bare_bytes_steps_per_second']:.0f} | "
+            f"{r['overhead_vs_bytes']:+.0%} | {r['discovery_seconds']:.2f} | "
             f"{r['run_wall_seconds']:.1f} | {r['host_rss_mib']:.0f} |")
     lines += ['', 'Memory per walker (host RSS growth over N = 1, one host, N = '
               + ', '.join(str(r['N']) for r in big) + '): '
