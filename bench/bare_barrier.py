@@ -8,10 +8,10 @@ arrays; the master waits for all H answers, then steps.  With a listener
 foot-force message, serialised, and drops it.  No physics, no bookkeeping,
 no file.
 
-With ``--bytes`` the hosts publish their reply as CDR bytes written by
-crowdbridge's ``BatchWriter`` (names encoded once) and the master takes it
-serialised, as crowdbridge does: the messaging without the walkers' physics
-and the bridge's bookkeeping.
+With ``--bytes`` the deck state and the replies are written and taken as CDR
+bytes with crowdbridge's ``bridge_node.cdr`` (names encoded once), as
+crowdbridge does: its messaging without the walkers' physics and the
+bridge's bookkeeping.
 
     python bare_barrier.py master N H STEPS [--listener] [--bytes]
     python bare_barrier.py host N H INDEX [--bytes]
@@ -30,7 +30,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from bridge_node.force_batch import BatchWriter
+from bridge_node.cdr import BatchWriter, DeckWriter, read_deck
 
 QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -40,8 +40,16 @@ def master(n, hosts, steps, listener=False, as_bytes=False):
     pub = node.create_publisher(JointTrajectory, '/bare/deck', QOS)
     clock_pub = node.create_publisher(Clock, '/bare/clock', QOS)
     state = {'k': 0, 'got': 0}
+    deck = DeckWriter('world', 'deck_lateral')
 
     def publish():
+        if as_bytes:
+            stamp_ns = state['k'] * 10_000_000
+            pub.publish(deck.encode(stamp_ns, 0.0, 0.0, 0.0))
+            clock = Clock()
+            clock.clock.sec, clock.clock.nanosec = divmod(stamp_ns, 1_000_000_000)
+            clock_pub.publish(clock)
+            return
         msg = JointTrajectory()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(state['k'] * 10_000_000,
                                                                 1_000_000_000)
@@ -92,9 +100,8 @@ def host(n, hosts, index, as_bytes=False):
     writer = BatchWriter(f'bare_host_{index}')
     writer.set_names(names)
 
-    def on_deck_bytes(msg):
-        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        pub.publish(writer.encode(t_ns, zeros, zeros, zeros))
+    def on_deck_bytes(data):
+        pub.publish(writer.encode(read_deck(data)[0], zeros, zeros, zeros))
 
     def on_deck(msg):
         out = JointState()
@@ -106,7 +113,7 @@ def host(n, hosts, index, as_bytes=False):
         pub.publish(out)
 
     node.create_subscription(JointTrajectory, '/bare/deck',
-                             on_deck_bytes if as_bytes else on_deck, QOS)
+                             on_deck_bytes if as_bytes else on_deck, QOS, raw=as_bytes)
     spin_until_done(node)
 
 

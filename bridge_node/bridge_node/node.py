@@ -26,7 +26,6 @@ import sys
 import time
 
 import rclpy
-from builtin_interfaces.msg import Duration as DurationMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.exceptions import ParameterUninitializedException
@@ -35,11 +34,11 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from . import protocol
+from .cdr import BatchReader, DeckWriter
 from .deck import DeckIntegrator, DeckParameters
-from .force_batch import BatchReader
 from .lockstep import Roster
 from .spinning import SubscriptionSpinner
 
@@ -107,13 +106,7 @@ class BridgeNode(Node):
         self._ignored_replies = 0
         # messages built once, refilled every step
         self._clock_msg = Clock()
-        self._deck_msg = JointTrajectory()
-        self._deck_msg.header.frame_id = 'world'
-        self._deck_msg.joint_names = [protocol.DECK_JOINT]
-        self._deck_point = JointTrajectoryPoint(positions=[0.0], velocities=[0.0],
-                                                accelerations=[0.0],
-                                                time_from_start=DurationMsg())
-        self._deck_msg.points = [self._deck_point]
+        self._deck_writer = DeckWriter('world', protocol.DECK_JOINT)
 
     # -- parameters ---------------------------------------------------------
     def _value(self, name):
@@ -215,12 +208,7 @@ class BridgeNode(Node):
 
         # The deck state first: the walkers wait for it; /clock is for
         # everybody else and goes out while they compute.
-        msg, point = self._deck_msg, self._deck_point
-        protocol.ns_to_stamp(t_ns, msg.header.stamp)
-        point.positions[0] = self.y
-        point.velocities[0] = self.v
-        point.accelerations[0] = self.a
-        self.deck_pub.publish(msg)
+        self.deck_pub.publish(self._deck_writer.encode(t_ns, self.y, self.v, self.a))
         self.step_wall_start = time.monotonic()
         protocol.ns_to_stamp(t_ns, self._clock_msg.clock)
         self.clock_pub.publish(self._clock_msg)

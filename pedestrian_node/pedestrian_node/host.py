@@ -7,9 +7,9 @@ node).  The host node (``/crowd/host_000``) gathers them into one array-based
 ``/bridge/deck`` answers with one batched ``sensor_msgs/JointState`` on
 ``/crowd/foot_forces`` carrying every active walker's foot force: one message
 per host per step keeps the barrier cost independent of the crowd size
-(``shared/docs/ros2_notes.md``).  The reply is written as CDR bytes by
-:class:`~bridge_node.force_batch.BatchWriter`, which keeps the name list's
-bytes between steps.
+(``shared/docs/ros2_notes.md``).  Both the deck state and the reply travel as
+CDR bytes (:mod:`bridge_node.cdr`): the reply's name list is encoded once
+per join or leave, not every step.
 
 The host ends by itself when the bridge publishes ``finished`` on
 ``/crowd/events``, and on SIGINT or SIGTERM.
@@ -33,7 +33,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from bridge_node import protocol
-from bridge_node.force_batch import BatchWriter
+from bridge_node.cdr import BatchWriter, read_deck
 from bridge_node.spinning import SubscriptionSpinner
 
 from .models import DeckSample, model_class
@@ -117,7 +117,8 @@ class HostNode(Node):
         self.force_pub = self.create_publisher(JointState, protocol.FOOT_FORCES.name,
                                                protocol.FOOT_FORCES.qos_profile)
         self.deck_sub = self.create_subscription(JointTrajectory, protocol.DECK.name,
-                                                 self._on_deck, protocol.DECK.qos_profile)
+                                                 self._on_deck, protocol.DECK.qos_profile,
+                                                 raw=True)
         self.events_sub = self.create_subscription(DiagnosticArray, protocol.EVENTS.name,
                                                    self._on_events, protocol.EVENTS.qos_profile)
         self.finished = False
@@ -133,10 +134,11 @@ class HostNode(Node):
                 raise HostError('the bridge never subscribed to our foot forces')
             time.sleep(0.01)
 
-    def _on_deck(self, msg: JointTrajectory):
-        t_ns = protocol.stamp_to_ns(msg.header.stamp)
-        if t_ns <= self.last_t_ns or not msg.points:
+    def _on_deck(self, data: bytes):
+        state = read_deck(data)
+        if state is None or state[0] <= self.last_t_ns:
             return
+        t_ns, y, v, a = state
         if self.last_t_ns < 0:
             self._wait_for_subscribers()
         elif t_ns - self.last_t_ns != round(self.h * 1e9):
@@ -144,8 +146,7 @@ class HostNode(Node):
                 f'deck step {(t_ns - self.last_t_ns) * 1e-9:g} s differs from coupling_step '
                 f'{self.h:g} s', once=True)
         self.last_t_ns = t_ns
-        p = msg.points[0]
-        deck = DeckSample(t_ns * 1e-9, p.positions[0], p.velocities[0], p.accelerations[0])
+        deck = DeckSample(t_ns * 1e-9, y, v, a)
         active = (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
         reply = self.model.step(deck, self.h, active)
         if not active.any():

@@ -1,11 +1,12 @@
-"""The batched foot-force reply written and read as CDR bytes, against rclpy's own codec."""
+"""The per-step messages written and read as CDR bytes, against rclpy's own codec."""
 
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from bridge_node.force_batch import BatchReader, BatchWriter
+from bridge_node.cdr import BatchReader, BatchWriter, DeckWriter, read_deck
 
 # name lists and frame ids of every length mod 4 and 8, so every padding case occurs
 NAME_LISTS = ([], ['a'], ['ab', 'c'], ['ped_0001', 'xxxxxxx', 'é'],
@@ -85,3 +86,30 @@ def test_senders_are_cached_apart():
     for _ in range(2):
         assert reader.read(one.encode(0, *arrays(2, 0))).name == ('ped_0000', 'ped_0001')
         assert reader.read(two.encode(0, *arrays(1, 0))).name == ('ped_0002',)
+
+
+@pytest.mark.parametrize('frame_id', FRAME_IDS)
+@pytest.mark.parametrize('joint', ('y', 'deck_lateral', 'deck_lateral_0'))
+def test_the_deck_state_round_trips_through_rclpy(frame_id, joint):
+    data = DeckWriter(frame_id, joint).encode(7_010_000_000, 0.0123, -0.25, 3.5e-3)
+    msg = deserialize_message(data, JointTrajectory)
+    assert msg.header.frame_id == frame_id and list(msg.joint_names) == [joint]
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (7, 10_000_000)
+    (point,) = msg.points
+    assert (list(point.positions), list(point.velocities), list(point.accelerations)) \
+        == ([0.0123], [-0.25], [3.5e-3])
+    assert len(point.effort) == 0
+    assert read_deck(data) == (7_010_000_000, 0.0123, -0.25, 3.5e-3)
+    assert read_deck(serialize_message(msg)) == (7_010_000_000, 0.0123, -0.25, 3.5e-3)
+
+
+def test_a_deck_message_from_another_writer_is_read_or_refused_without_a_point():
+    msg = JointTrajectory(joint_names=['a', 'deck_lateral'])
+    msg.header.stamp.sec = 2
+    msg.points = [JointTrajectoryPoint(positions=[1.0, 2.0], velocities=[3.0, 4.0],
+                                       accelerations=[5.0, 6.0], effort=[7.0, 8.0]),
+                  JointTrajectoryPoint(positions=[9.0])]
+    assert read_deck(serialize_message(msg)) == (2_000_000_000, 1.0, 3.0, 5.0)
+    assert read_deck(serialize_message(JointTrajectory())) is None
+    msg.points = [JointTrajectoryPoint(positions=[1.0], velocities=[2.0])]
+    assert read_deck(serialize_message(msg)) is None

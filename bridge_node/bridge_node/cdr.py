@@ -1,28 +1,35 @@
-"""The batched foot-force reply (``sensor_msgs/JointState``) as CDR bytes.
+"""The two messages of every coupling step, written and read as CDR bytes.
 
-A host answers every coupling step with one ``JointState`` whose ``name``
-list (the walkers on the deck) changes only when someone joins or leaves.
-rclpy converts that list between Python and C on every publish and every
-take: at N = 1000, ~110 us to serialise and ~120 us to deserialise (here,
-``bench/RESULTS.md``), a third of the bare barrier's whole step.  So the
-hosts write, and the bridge reads, the serialised message directly:
+Each step the bridge sends the deck state (``trajectory_msgs/JointTrajectory``)
+and each host answers with one ``sensor_msgs/JointState`` whose ``name`` list
+(the walkers on the deck) changes only when someone joins or leaves.  rclpy
+converts every field between Python and C on every publish and every take:
+for the batch at N = 1000, ~110 us to serialise and ~120 us to deserialise
+(here), a third of a bare rclpy barrier's whole step; for the deck ~15 us,
+which counts at small N.  So the nodes write and read the serialised
+messages directly:
 
 * :class:`BatchWriter` keeps the bytes of the header and name list and only
   rewrites the stamp and the three float arrays;
 * :class:`BatchReader` compares the name list's bytes with the sender's
-  previous ones and decodes the names only when they differ.
+  previous ones and decodes the names only when they differ;
+* :class:`DeckWriter` and :func:`read_deck` do the same for the deck state
+  (one joint, one point).
 
 The bytes are the standard ROS 2 CDR encoding (XCDR1, little endian, as
 ``rmw_fastrtps`` writes it): any ROS 2 node, the recorder, ``rosbags`` and
-``mcap_ros2`` read them as an ordinary ``JointState``, and the reader falls
-back to rclpy's deserialiser for any other encoding.  Padding is written as
-zeros, so a recording is byte-for-byte reproducible.
+``mcap_ros2`` read them as ordinary messages, and the readers fall back to
+rclpy's deserialiser for anything else.  Padding is written as zeros, so a
+recording is byte-for-byte reproducible.
 
-Layout (offsets after the 4-byte encapsulation header; each field aligned to
-its own size): ``int32 sec, uint32 nanosec, string frame_id,
-uint32 n + n strings name, uint32 n + n float64 position, velocity, effort``;
-a string is ``uint32 length`` (with the terminating NUL) then its bytes and
-the NUL.
+Layout: after the 4-byte encapsulation header, each field aligned to its own
+size counted from there; a string is ``uint32 length`` (with the terminating
+NUL) then its bytes and the NUL; a sequence is ``uint32 count`` then its
+elements.  ``JointState``: ``int32 sec, uint32 nanosec, string frame_id,
+string[] name, float64[] position, velocity, effort``.  ``JointTrajectory``:
+``header, string[] joint_names, JointTrajectoryPoint[] points`` with a point
+``float64[] positions, velocities, accelerations, effort,
+int32 sec, uint32 nanosec time_from_start``.
 """
 
 from __future__ import annotations
@@ -33,11 +40,13 @@ from dataclasses import dataclass
 import numpy as np
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
 
 ENCAPSULATION = b'\x00\x01\x00\x00'      # CDR, little endian
 _HEAD = 4                                 # alignment counts from here
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
+_F64 = struct.Struct('<d')
 
 
 def _align(offset: int, size: int) -> int:
@@ -174,3 +183,88 @@ class BatchReader:
                      msg.header.frame_id, tuple(msg.name),
                      *(np.asarray(a, dtype=float) for a in (msg.position, msg.velocity,
                                                              msg.effort)))
+
+
+# -- the deck state --------------------------------------------------------
+
+class DeckWriter:
+    """Serialises the bridge's deck state: one joint, one trajectory point."""
+
+    def __init__(self, frame_id: str, joint: str):
+        t = _Template()
+        t.u32(0)                                   # header.stamp.sec
+        t.u32(0)                                   # header.stamp.nanosec
+        t.string(frame_id)
+        t.u32(1)                                   # joint_names
+        t.string(joint)
+        t.u32(1)                                   # points
+        self._values = [t.float64s(1) for _ in range(3)]   # positions, velocities, accel.
+        t.float64s(0)                              # effort
+        t.u32(0)                                   # time_from_start.sec
+        t.u32(0)                                   # time_from_start.nanosec
+        self._buf = t.buf
+
+    def encode(self, stamp_ns: int, position: float, velocity: float,
+               acceleration: float) -> bytes:
+        """The serialised ``JointTrajectory`` of the deck state at ``stamp_ns``."""
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        _STAMP.pack_into(self._buf, _HEAD, sec, nanosec)
+        for at, value in zip(self._values, (position, velocity, acceleration), strict=True):
+            _F64.pack_into(self._buf, at, value)
+        return bytes(self._buf)
+
+
+def _skip_string(data: bytes, offset: int) -> int:
+    offset = _align(offset, 4)
+    (length,) = _U32.unpack_from(data, offset)
+    return offset + 4 + length
+
+
+def _first_float64(data: bytes, offset: int) -> tuple[float | None, int]:
+    """The first element of a float64 sequence at ``offset`` (None if empty), and its end."""
+    offset = _align(offset, 4)
+    (n,) = _U32.unpack_from(data, offset)
+    if n == 0:
+        return None, offset + 4
+    offset = _align(offset + 4, 8)
+    return _F64.unpack_from(data, offset)[0], offset + 8 * n
+
+
+def read_deck(data: bytes) -> tuple[int, float, float, float] | None:
+    """``(stamp_ns, position, velocity, acceleration)`` of the deck's first point.
+
+    None for a trajectory without a point or with an empty array.
+    """
+    try:
+        if data[:4] != ENCAPSULATION:
+            raise ValueError('not little-endian XCDR1')
+        sec, nanosec = _STAMP.unpack_from(data, _HEAD)
+        offset = _skip_string(data, _HEAD + 8)             # frame_id
+        offset = _align(offset, 4)
+        (joints,) = _U32.unpack_from(data, offset)
+        offset += 4
+        for _ in range(joints):
+            offset = _skip_string(data, offset)
+        offset = _align(offset, 4)
+        (points,) = _U32.unpack_from(data, offset)
+        if points == 0:
+            return None
+        values = []
+        offset += 4
+        for _ in range(3):
+            value, offset = _first_float64(data, offset)
+            if value is None:
+                return None
+            values.append(value)
+        if offset > len(data):
+            raise ValueError('array beyond the end of the message')
+    except (ValueError, struct.error):
+        msg = deserialize_message(data, JointTrajectory)
+        if not msg.points:
+            return None
+        p = msg.points[0]
+        if not (p.positions and p.velocities and p.accelerations):
+            return None
+        sec, nanosec = msg.header.stamp.sec, msg.header.stamp.nanosec
+        values = [p.positions[0], p.velocities[0], p.accelerations[0]]
+    return (sec * 1_000_000_000 + nanosec, *values)
