@@ -99,7 +99,8 @@ def bare(n, hosts, steps, listener=False, as_bytes=False):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--quick', action='store_true', help='fewer sizes, shorter runs')
-    ap.add_argument('--repeats', type=int, default=3, help='runs per configuration (best kept)')
+    ap.add_argument('--repeats', type=int, default=5,
+                    help='runs per configuration up to N = 300 (best kept); 3 at 1000, 1 at 3000')
     args = ap.parse_args()
     sizes = [1, 10, 100, 1000] if args.quick else [1, 10, 100, 300, 1000, 3000]
     rows = []
@@ -110,7 +111,7 @@ def main():
                 # best of `repeats`, the co-simulation and the bare barrier
                 # interleaved: throughput on a shared machine drifts from run to
                 # run by more than the overhead being measured
-                repeats = 1 if n >= 3000 else args.repeats
+                repeats = 1 if n >= 3000 else min(3, args.repeats) if n >= 1000 else args.repeats
                 ours, theirs, theirs_bytes = [], [], []
                 for _ in range(repeats):
                     ours.append(cosim(n, per, duration, record))
@@ -151,7 +152,7 @@ def write(rows, per_walker, big, quick, repeats):
         'back; for recorded rows one more process takes every deck and foot-force message '
         'and drops it, where crowdbridge writes them to MCAP) with no physics, in the same '
         f'session, interleaved with the co-simulation runs; each figure is the best of {repeats} '
-        'runs (1 at N = 3000). '
+        f'runs up to N = 300, of {min(3, repeats)} at N = 1000 and 1 at N = 3000. '
         'The bare barrier converts its messages with rclpy every step, the names '
         'included; crowdbridge writes and reads the deck state and the foot-force batch '
         'as CDR bytes, the name list encoded once per join or leave (`bridge_node/cdr.py`), '
