@@ -102,6 +102,8 @@ def main():
     ap.add_argument('--repeats', type=int, default=5,
                     help='runs per configuration up to N = 300 (best kept); 3 at 1000, 1 at 3000')
     args = ap.parse_args()
+    if args.repeats < 1:
+        ap.error(f'--repeats must be >= 1, got {args.repeats}')
     sizes = [1, 10, 100, 1000] if args.quick else [1, 10, 100, 300, 1000, 3000]
     rows = []
     for n in sizes:

@@ -54,11 +54,20 @@ def _align(offset: int, size: int) -> int:
     return offset + (-(offset - _HEAD)) % size
 
 
-def _strings_size(strings, offset: int) -> int:
-    """End offset of a CDR sequence of ``strings`` whose count is at ``offset`` or after."""
-    offset = _align(offset, 4) + 4
-    for s in strings:
-        offset = _align(offset, 4) + 4 + len(s.encode()) + 1
+def _skip_string(data: bytes, offset: int) -> int:
+    """End offset of the CDR string at ``offset`` (or after, once aligned)."""
+    offset = _align(offset, 4)
+    (length,) = _U32.unpack_from(data, offset)
+    return offset + 4 + length
+
+
+def _skip_strings(data: bytes, offset: int) -> int:
+    """End offset of the CDR sequence of strings whose count is at ``offset`` (or after)."""
+    offset = _align(offset, 4)
+    (n,) = _U32.unpack_from(data, offset)
+    offset += 4
+    for _ in range(n):
+        offset = _skip_string(data, offset)
     return offset
 
 
@@ -163,7 +172,7 @@ class BatchReader:
             names, end = cached[2], names_at + len(cached[1])
         else:
             names = tuple(deserialize_message(data, JointState).name)
-            end = _strings_size(names, names_at)
+            end = _skip_strings(data, names_at)
             self._names[frame_id] = (names_at, data[names_at:end], names)
         arrays = []
         for _ in range(3):
@@ -214,12 +223,6 @@ class DeckWriter:
         return bytes(self._buf)
 
 
-def _skip_string(data: bytes, offset: int) -> int:
-    offset = _align(offset, 4)
-    (length,) = _U32.unpack_from(data, offset)
-    return offset + 4 + length
-
-
 def _first_float64(data: bytes, offset: int) -> tuple[float | None, int]:
     """The first element of a float64 sequence at ``offset`` (None if empty), and its end."""
     offset = _align(offset, 4)
@@ -240,11 +243,7 @@ def read_deck(data: bytes) -> tuple[int, float, float, float] | None:
             raise ValueError('not little-endian XCDR1')
         sec, nanosec = _STAMP.unpack_from(data, _HEAD)
         offset = _skip_string(data, _HEAD + 8)             # frame_id
-        offset = _align(offset, 4)
-        (joints,) = _U32.unpack_from(data, offset)
-        offset += 4
-        for _ in range(joints):
-            offset = _skip_string(data, offset)
+        offset = _skip_strings(data, offset)               # joint_names
         offset = _align(offset, 4)
         (points,) = _U32.unpack_from(data, offset)
         if points == 0:

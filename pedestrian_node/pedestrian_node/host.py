@@ -153,17 +153,14 @@ class HostNode(Node):
             return
         out = self._reply
         if self._active is None or not np.array_equal(active, self._active):
-            # someone joined or left: new name list
+            # someone joined or left: new name list (everyone: no index copies)
             self._active = active
-            self._active_idx = None if active.all() else np.flatnonzero(active)
-            out.set_names(self.names if self._active_idx is None
-                          else [self.names[i] for i in self._active_idx])
+            everyone = bool(active.all())
+            self._active_idx = slice(None) if everyone else np.flatnonzero(active)
+            out.set_names(self.names if everyone else [self.names[i] for i in self._active_idx])
         idx = self._active_idx
-        if idx is None:
-            data = out.encode(t_ns, reply.phase, reply.impulsive, reply.continuous)
-        else:
-            data = out.encode(t_ns, reply.phase[idx], reply.impulsive[idx], reply.continuous[idx])
-        self.force_pub.publish(data)
+        self.force_pub.publish(out.encode(t_ns, reply.phase[idx], reply.impulsive[idx],
+                                          reply.continuous[idx]))
 
     def _on_events(self, msg: DiagnosticArray):
         if any(s.name == '/bridge' and s.message == protocol.EVENT_FINISHED for s in msg.status):
