@@ -10,11 +10,11 @@ DEMO   ?= runs/demo
 
 install: $(STAMP)
 
-$(STAMP): requirements.txt bridge_node/setup.py pedestrian_node/setup.py ros_ws/src/crowdbridge_bringup/setup.py
+$(STAMP): requirements.txt crowdbridge_protocol/setup.py bridge_node/setup.py pedestrian_node/setup.py ros_ws/src/crowdbridge_bringup/setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet -r requirements.txt
-	$(BIN)/pip install --quiet --no-deps -e bridge_node -e pedestrian_node -e ros_ws/src/crowdbridge_bringup
+	$(BIN)/pip install --quiet --no-deps -e crowdbridge_protocol -e bridge_node -e pedestrian_node -e ros_ws/src/crowdbridge_bringup
 	touch $@
 
 demo: $(STAMP)
@@ -31,7 +31,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python bench/cosim_scaling.py
-	$(BIN)/python bench/optimiser.py
+	$(BIN)/python bench/optimizer.py
 
 onset-figure: $(STAMP)
 	rm -rf runs/onset

@@ -9,7 +9,7 @@ foot-force message, serialised, and drops it.  No physics, no bookkeeping,
 no file.
 
 With ``--bytes`` the deck state and the replies are written and taken as CDR
-bytes with crowdbridge's ``bridge_node.cdr`` (names encoded once), as
+bytes with crowdbridge's ``crowdbridge_protocol.codec`` (names encoded once), as
 crowdbridge does: its messaging without the walkers' physics and the
 bridge's bookkeeping.
 
@@ -30,7 +30,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from bridge_node.cdr import BatchWriter, DeckWriter, read_deck
+from crowdbridge_protocol.codec import DeckWriter, ForceBatchWriter, read_deck
 
 QOS = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -97,11 +97,12 @@ def host(n, hosts, index, as_bytes=False):
     names = [f'ped_{index}_{i:04d}' for i in range(k)]
     zeros = array.array('d', bytes(8 * k))
     pub = node.create_publisher(JointState, '/bare/forces', QOS)
-    writer = BatchWriter(f'bare_host_{index}')
+    writer = ForceBatchWriter(f'bare_host_{index}')
     writer.set_names(names)
 
     def on_deck_bytes(data):
-        pub.publish(writer.encode(read_deck(data)[0], zeros, zeros, zeros))
+        pub.publish(writer.encode(read_deck(data)[0], continuous=zeros, impulsive=zeros,
+                                   phase=zeros))
 
     def on_deck(msg):
         out = JointState()

@@ -62,7 +62,7 @@ def wait_for_deck_time(t_min: float, timeout: float = 120.0) -> float:
     import rclpy
     from trajectory_msgs.msg import JointTrajectory
 
-    from bridge_node import protocol
+    from crowdbridge_protocol import qos, topics
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     try:
@@ -70,10 +70,10 @@ def wait_for_deck_time(t_min: float, timeout: float = 120.0) -> float:
         seen = {'t': -1.0}
 
         def on_deck(msg):
-            seen['t'] = protocol.stamp_to_ns(msg.header.stamp) * 1e-9
+            seen['t'] = topics.stamp_to_ns(msg.header.stamp) * 1e-9
 
-        node.create_subscription(JointTrajectory, protocol.DECK.name, on_deck,
-                                 protocol.DECK.qos_profile)
+        node.create_subscription(JointTrajectory, topics.DECK.name, on_deck,
+                                 qos.profile(topics.DECK))
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         end = time.monotonic() + timeout

@@ -6,7 +6,15 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from bridge_node.cdr import BatchReader, BatchWriter, DeckWriter, read_deck
+from crowdbridge_protocol.codec import (
+    BATCH_FIELDS,
+    DeckWriter,
+    ForceBatchReader,
+    ForceBatchWriter,
+    foot_force,
+    read_deck,
+    read_foot_force,
+)
 
 # name lists and frame ids of every length mod 4 and 8, so every padding case occurs
 NAME_LISTS = ([], ['a'], ['ab', 'c'], ['ped_0001', 'xxxxxxx', 'é'],
@@ -18,13 +26,20 @@ def arrays(n, seed):
     return np.random.default_rng(seed).normal(size=(3, n))
 
 
+def named(values):
+    """Three arrays as the writer's named arguments: phase, impulsive, continuous."""
+    phase, impulsive, continuous = values
+    return {'phase': phase, 'impulsive': impulsive, 'continuous': continuous}
+
+
 @pytest.mark.parametrize('frame_id', FRAME_IDS)
 @pytest.mark.parametrize('names', NAME_LISTS, ids=len)
 def test_written_bytes_are_the_joint_state_rclpy_reads(names, frame_id):
-    writer = BatchWriter(frame_id)
+    writer = ForceBatchWriter(frame_id)
     writer.set_names(names)
     position, velocity, effort = arrays(len(names), 1)
-    msg = deserialize_message(writer.encode(12_345_678_901, position, velocity, effort),
+    msg = deserialize_message(writer.encode(12_345_678_901, phase=position, impulsive=velocity,
+                                             continuous=effort),
                               JointState)
     assert msg.header.frame_id == frame_id and list(msg.name) == names
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_678_901)
@@ -32,7 +47,8 @@ def test_written_bytes_are_the_joint_state_rclpy_reads(names, frame_id):
     assert np.array_equal(msg.velocity, velocity)
     assert np.array_equal(msg.effort, effort)
     if names:       # rclpy pads empty arrays with spare bytes at the end; otherwise same size
-        assert len(writer.encode(0, position, velocity, effort)) == len(serialize_message(msg))
+        size = len(writer.encode(0, **named((position, velocity, effort))))
+        assert size == len(serialize_message(msg))
 
 
 @pytest.mark.parametrize('frame_id', FRAME_IDS)
@@ -42,50 +58,50 @@ def test_the_reader_decodes_what_rclpy_writes(names, frame_id):
     msg.header.frame_id = frame_id
     msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 7
     msg.position, msg.velocity, msg.effort = (list(a) for a in arrays(len(names), 2))
-    reader = BatchReader()
+    reader = ForceBatchReader()
     for _ in range(2):                    # decoding the names, then from the cache
         batch = reader.read(serialize_message(msg))
         assert batch.stamp_ns == 3_000_000_007 and batch.frame_id == frame_id
-        assert batch.name == tuple(names)
-        assert np.array_equal(batch.position, msg.position)
-        assert np.array_equal(batch.velocity, msg.velocity)
-        assert np.array_equal(batch.effort, msg.effort)
+        assert batch.names == tuple(names)
+        assert np.array_equal(batch.phase, msg.position)
+        assert np.array_equal(batch.impulsive, msg.velocity)
+        assert np.array_equal(batch.continuous, msg.effort)
 
 
 def test_the_bytes_depend_only_on_the_content():
-    writer = BatchWriter('host_000')
+    writer = ForceBatchWriter('host_000')
     writer.set_names(['ped_0000', 'ped_0001'])
-    a = writer.encode(10, *arrays(2, 3))
-    writer.encode(20, *arrays(2, 4))
-    assert writer.encode(10, *arrays(2, 3)) == a
-    other = BatchWriter('host_000')
+    a = writer.encode(10, **named(arrays(2, 3)))
+    writer.encode(20, **named(arrays(2, 4)))
+    assert writer.encode(10, **named(arrays(2, 3))) == a
+    other = ForceBatchWriter('host_000')
     other.set_names(['ped_0000', 'ped_0001'])
-    assert other.encode(10, *arrays(2, 3)) == a
+    assert other.encode(10, **named(arrays(2, 3))) == a
 
 
 def test_unchanged_names_come_back_as_the_same_tuple_and_changes_are_seen():
-    writer, reader = BatchWriter('host_000'), BatchReader()
+    writer, reader = ForceBatchWriter('host_000'), ForceBatchReader()
     sequence = (['a', 'b'], ['a', 'b'], ['a', 'b', 'c'], ['a', 'bb'], ['a', 'bb'], ['a'])
     previous = None
     for k, names in enumerate(sequence):
         writer.set_names(names)
         values = arrays(len(names), k)
-        batch = reader.read(writer.encode(k, *values))
-        assert batch.name == tuple(names)
-        assert np.array_equal(batch.effort, values[2])
+        batch = reader.read(writer.encode(k, **named(values)))
+        assert batch.names == tuple(names)
+        assert np.array_equal(batch.continuous, values[2])
         if k > 0 and names == sequence[k - 1]:
-            assert batch.name is previous
-        previous = batch.name
+            assert batch.names is previous
+        previous = batch.names
 
 
 def test_senders_are_cached_apart():
-    reader = BatchReader()
-    one, two = BatchWriter('host_000'), BatchWriter('host_001')
+    reader = ForceBatchReader()
+    one, two = ForceBatchWriter('host_000'), ForceBatchWriter('host_001')
     one.set_names(['ped_0000', 'ped_0001'])
     two.set_names(['ped_0002'])
     for _ in range(2):
-        assert reader.read(one.encode(0, *arrays(2, 0))).name == ('ped_0000', 'ped_0001')
-        assert reader.read(two.encode(0, *arrays(1, 0))).name == ('ped_0002',)
+        assert reader.read(one.encode(0, **named(arrays(2, 0)))).names == ('ped_0000', 'ped_0001')
+        assert reader.read(two.encode(0, **named(arrays(1, 0)))).names == ('ped_0002',)
 
 
 @pytest.mark.parametrize('frame_id', FRAME_IDS)
@@ -113,3 +129,21 @@ def test_a_deck_message_from_another_writer_is_read_or_refused_without_a_point()
     assert read_deck(serialize_message(JointTrajectory())) is None
     msg.points = [JointTrajectoryPoint(positions=[1.0], velocities=[2.0])]
     assert read_deck(serialize_message(msg)) is None
+
+
+def test_named_fields_are_the_documented_joint_state_arrays():
+    writer = ForceBatchWriter('host_000')
+    writer.set_names(['ped_0000'])
+    msg = deserialize_message(writer.encode(5, continuous=[1.5], impulsive=[-2.5], phase=[3.0]),
+                              JointState)
+    values = {'continuous': 1.5, 'impulsive': -2.5, 'phase': 3.0}
+    assert {k: getattr(msg, f)[0] for k, f in BATCH_FIELDS.items()} == values
+
+
+def test_per_walker_foot_force_round_trips():
+    from geometry_msgs.msg import WrenchStamped
+    msg = foot_force(WrenchStamped(), '/crowd/ped_0042', 3_000_000_010, continuous=10.0,
+                     impulsive=-0.5)
+    back = deserialize_message(serialize_message(msg), WrenchStamped)
+    assert back.wrench.force.y == 10.0 and back.wrench.torque.y == -0.5
+    assert read_foot_force(back) == ('ped_0042', 3_000_000_010, 10.0, -0.5)

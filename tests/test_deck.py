@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from bridge_node.deck import DeckIntegrator, DeckParameters, amplitude_and_phase, free_decay
+from bridge_node.deck import DeckIntegrator, DeckParameters, free_decay
+from crowdbridge_protocol.deck_motion import amplitude_and_phase
 
 
 def step_through(integ, y, v, n, force=0.0):

@@ -1,4 +1,4 @@
-"""The gait model's physics, checked by physics (no optimisation needed)."""
+"""The gait model's physics, checked by physics (no optimization needed)."""
 
 import math
 

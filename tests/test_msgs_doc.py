@@ -5,7 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from bridge_node import protocol
+from crowdbridge_protocol import qos
+from crowdbridge_protocol import topics as protocol
 
 DOCS = Path(__file__).parents[1] / 'msgs_doc'
 
@@ -37,11 +38,11 @@ def test_every_topic_has_a_page_that_matches_the_code(topic):
     text = page(topic).read_text()
     assert text.startswith(f'# {topic.name}\n')
     assert f'| type | `{topic.type}` |' in text
-    qos = topic.qos_profile
+    profile = qos.profile(topic)
     qos_line = next(line for line in text.splitlines() if line.startswith('| qos |'))
-    assert qos.reliability.name.lower() in qos_line
-    assert qos.history.name.lower() in qos_line
-    assert f'depth {qos.depth}' in qos_line
+    assert profile.reliability.name.lower() in qos_line
+    assert profile.history.name.lower() in qos_line
+    assert f'depth {profile.depth}' in qos_line
     assert ('| recorded | yes' in text) == topic.recorded
     fields = re.findall(r'^\| `([\w.\[\]]+)` \|', text, flags=re.M)
     assert fields, 'the page lists no fields'

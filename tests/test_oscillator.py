@@ -24,7 +24,7 @@ def crowd(omega, theta0, coupling=16.0, g=30.0):
 def test_a_still_deck_leaves_each_walker_at_its_own_frequency():
     c = crowd([6.0, 7.0], [0.3, 1.0])
     h = 0.01
-    still = DeckSample(0.0, 0.0, 0.0, 0.0)
+    still = DeckSample(0, 0.0, 0.0, 0.0)
     theta = np.array([0.3, 1.0])
     for _ in range(100):
         reply = c.step(still, h, np.array([True, True]))
@@ -51,7 +51,8 @@ def test_a_walker_locks_to_a_deck_swaying_within_its_locking_range():
         h, diffs = 0.01, []
         for k in range(20000):
             t = k * h
-            deck = DeckSample(t, amplitude * math.sin(w0 * t), amplitude * w0 * math.cos(w0 * t), 0)
+            deck = DeckSample(round(t * 1e9), amplitude * math.sin(w0 * t),
+                              amplitude * w0 * math.cos(w0 * t), 0)
             reply = c.step(deck, h, np.array([True]))
             diffs.append(math.remainder(w0 * (t + h) - reply.phase[0], 2 * math.pi))
         drift = np.ptp(np.unwrap(diffs[-3000:]))
@@ -103,7 +104,7 @@ def test_the_in_place_step_is_classical_rk4_with_simpson_force():
     for k in range(400):
         y, v = 0.05 * math.sin(0.9 * w0 * k * h), 0.05 * 0.9 * w0 * math.cos(0.9 * w0 * k * h)
         active = rng.uniform(size=n) < 0.8
-        reply = c.step(DeckSample(k * h, y, v, 0.0), h, active)
+        reply = c.step(DeckSample(round(k * h * 1e9), y, v, 0.0), h, active)
         end, force = textbook_step(theta, omega, c.CA_scale * math.hypot(y, v / w0), c.alpha,
                                    math.atan2(w0 * y, v), w0, h, c.G)
         theta = np.where(active, np.mod(end, 2 * math.pi), theta)
@@ -121,7 +122,7 @@ def test_phases_stay_in_one_turn_whatever_they_start_at_or_whichever_way_they_ru
                          'phase_lag': np.full(n, -math.pi / 2 - 0.3)}, 6.47)
     wrapped = False
     for k in range(200):
-        reply = c.step(DeckSample(k * 0.01, 0.05, 0.0, 0.0), 0.01, np.ones(n, bool))
+        reply = c.step(DeckSample(k * 10_000_000, 0.05, 0.0, 0.0), 0.01, np.ones(n, bool))
         assert np.all((reply.phase >= 0.0) & (reply.phase < 2 * math.pi)), reply.phase
         wrapped |= reply.phase[0] > math.pi
     assert wrapped

@@ -185,7 +185,7 @@ def test_recorded_definitions_and_hashes_are_the_message_classes_own(domain):
     import rclpy
     from rosbags.typesys import Stores, get_typestore
 
-    from bridge_node import protocol
+    from crowdbridge_protocol import topics as protocol
     store = get_typestore(Stores.ROS2_JAZZY)
 
     def fields_of(type_name):            # 'pkg/msg/Name' -> {field: type} from rclpy

@@ -26,11 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-# London Millennium Bridge, first lateral mode of the south span (Dallard et
-# al. 2001, as used by Strogatz et al. 2005 and Joshi & Srinivasan).
-MILLENNIUM_MODAL_MASS = 1.13e5  # kg
-MILLENNIUM_MODAL_DAMPING = 1.1e4  # N s / m
-MILLENNIUM_MODAL_STIFFNESS = 4.73e6  # N / m
+from crowdbridge_protocol.deck_motion import (
+    MILLENNIUM_MODAL_DAMPING,
+    MILLENNIUM_MODAL_MASS,
+    MILLENNIUM_MODAL_STIFFNESS,
+)
+
+from .parameters import BRIDGE_PARAMETERS
 
 
 @dataclass(frozen=True)
@@ -42,16 +44,8 @@ class DeckParameters:
     stiffness: float = MILLENNIUM_MODAL_STIFFNESS
 
     def __post_init__(self):
-        for name in ('mass', 'damping', 'stiffness'):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                raise ValueError(f'deck {name} must be finite, got {value!r}')
-        if self.mass <= 0.0:
-            raise ValueError(f'deck mass must be > 0 kg, got {self.mass!r}')
-        if self.damping < 0.0:
-            raise ValueError(f'deck damping must be >= 0 N s/m, got {self.damping!r}')
-        if self.stiffness < 0.0:
-            raise ValueError(f'deck stiffness must be >= 0 N/m, got {self.stiffness!r}')
+        for name in ('mass', 'damping', 'stiffness'):     # ParameterError, a ValueError
+            BRIDGE_PARAMETERS[name].check(getattr(self, name), 'deck ')
 
     @classmethod
     def scaled(cls, mass: float, damping: float, stiffness: float,
@@ -70,15 +64,6 @@ class DeckParameters:
         if self.stiffness == 0.0:
             return math.inf if self.damping > 0.0 else 0.0
         return self.damping / (2.0 * math.sqrt(self.stiffness * self.mass))
-
-
-@dataclass(frozen=True)
-class DeckState:
-    """Lateral displacement (m), velocity (m/s) and acceleration (m/s^2)."""
-
-    position: float
-    velocity: float
-    acceleration: float = 0.0
 
 
 class DeckIntegrator:
@@ -132,15 +117,3 @@ def free_decay(params: DeckParameters, y0: float, v0: float, t: np.ndarray) -> n
         c1 = (v0 - r2 * y0) / (r1 - r2)
         return c1 * np.exp(r1 * t) + (y0 - c1) * np.exp(r2 * t)
     return decay * (y0 + (v0 + sigma * y0) * t)
-
-
-def amplitude_and_phase(position, velocity, natural_frequency):
-    """Amplitude ``A`` and phase ``Psi`` with ``y = A sin Psi``, ``y' = A w cos Psi``.
-
-    Works element-wise on arrays.  This is how Strogatz et al. (2005) define
-    the deck's amplitude and phase, and the envelope the report plots.
-    """
-    w = natural_frequency
-    amplitude = np.hypot(position, np.divide(velocity, w))
-    phase = np.arctan2(np.multiply(w, position), velocity)
-    return amplitude, phase

@@ -3,21 +3,22 @@
 Each walker is its own lean node (``/crowd/ped_0000`` ...) that declares its
 own parameters (read from the ``--params-file`` of the process, like any ROS
 node).  The host node (``/crowd/host_000``) gathers them into one array-based
-:class:`~pedestrian_node.models.CrowdModel`, and for each deck state on
-``/bridge/deck`` answers with one batched ``sensor_msgs/JointState`` on
-``/crowd/foot_forces`` carrying every active walker's foot force: one message
-per host per step keeps the barrier cost independent of the crowd size
-(``shared/docs/ros2_notes.md``).  Both the deck state and the reply travel as
-CDR bytes (:mod:`bridge_node.cdr`): the reply's name list is encoded once
-per join or leave, not every step.
+:class:`~pedestrian_node.models.CrowdModel` inside a
+:class:`~pedestrian_node.crowd_host.CrowdHost` (the step itself), and moves
+bytes: each deck state on ``/bridge/deck`` in, one batched
+``sensor_msgs/JointState`` on ``/crowd/foot_forces`` out, carrying every
+active walker's foot force.  One message per host per step keeps the
+barrier cost independent of the crowd size (``docs/ros2_notes.md``).  Both
+travel as CDR bytes (:mod:`crowdbridge_protocol.codec`): the reply's name
+list is encoded once per join or leave, not every step.
 
 The host ends by itself when the bridge publishes ``finished`` on
-``/crowd/events``, and on SIGINT or SIGTERM.
+``/crowd/events``, and on SIGINT or SIGTERM.  Exit codes: 0; 2 a host or
+walker parameter is wrong; 3 the bridge never subscribed.
 """
 
 from __future__ import annotations
 
-import math
 import signal
 import sys
 import time
@@ -25,145 +26,101 @@ import time
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from bridge_node import protocol
-from bridge_node.cdr import BatchWriter, read_deck
-from bridge_node.spinning import SubscriptionSpinner
+from crowdbridge_protocol import qos, topics
+from crowdbridge_protocol.codec import ForceBatchWriter, read_deck
+from crowdbridge_protocol.deck_motion import DeckSample
+from crowdbridge_protocol.node_parameters import declare
+from crowdbridge_protocol.parameters import ParameterError
+from crowdbridge_protocol.spinning import SubscriptionSpinner
 
-from .models import DeckSample, model_class
+from .crowd_host import CrowdHost
+from .models import model_class
+from .parameters import HOST_PARAMETERS
 
-NEVER = -1.0  # leave_time of a walker that stays to the end
-
-
-class HostError(ValueError):
-    """A host or walker parameter is wrong."""
+EXIT_OK = 0
+EXIT_BAD_PARAMETER = 2
+EXIT_DISCOVERY = 3
 
 
 class WalkerNode(Node):
     """One pedestrian: a lean node that owns its parameters."""
 
     def __init__(self, name: str, model, context=None):
-        super().__init__(name, namespace=protocol.CROWD_NAMESPACE, context=context,
-                         **protocol.LEAN_NODE)
-        self.values = {}
-        for spec in model.all_parameters():
-            if spec.default is None:
-                self.declare_parameter(spec.name, Parameter.Type.DOUBLE)
-            else:
-                default = NEVER if spec.name == 'leave_time' else spec.default
-                self.declare_parameter(spec.name, float(default))
-            try:
-                value = self.get_parameter(spec.name).value
-            except ParameterUninitializedException:
-                value = None
-            if value is None:
-                raise HostError(f'walker {name}: parameter {spec.name} ({spec.unit}) is not set')
-            if spec.name == 'leave_time' and value == NEVER:
-                self.values[spec.name] = math.inf
-                continue
-            try:
-                self.values[spec.name] = spec.check(value, f'walker {name}')
-            except ValueError as exc:
-                raise HostError(str(exc)) from None
+        super().__init__(name, namespace=topics.CROWD_NAMESPACE, context=context,
+                         **qos.LEAN_NODE)
+        self.values = declare(self, model.all_parameters(), where=f'walker {name}: ',
+                              defaults={'leave_time': topics.STAYS})
 
 
 class HostNode(Node):
-    """Carries the walkers of this process and answers the bridge for them."""
+    """DDS in and out of a :class:`CrowdHost`."""
 
     def __init__(self):
-        super().__init__('host', namespace=protocol.CROWD_NAMESPACE, **protocol.LEAN_NODE)
-        self.declare_parameter('walkers', Parameter.Type.STRING_ARRAY)
-        self.declare_parameter('model', 'oscillator')
-        self.declare_parameter('coupling_step', 0.01)
-        self.declare_parameter('deck_natural_frequency', 0.0)
-        self.declare_parameter('expected_force_subscribers', 1)
-        self.declare_parameter('discovery_timeout', 120.0)
-        try:
-            names = list(self.get_parameter('walkers').value or [])
-        except ParameterUninitializedException:
-            names = []
+        super().__init__('host', namespace=topics.CROWD_NAMESPACE, **qos.LEAN_NODE)
+        p = declare(self, HOST_PARAMETERS, where=f'{self.get_fully_qualified_name()}: ')
+        names = p['walkers']
         if not names:
-            raise HostError(f'{self.get_fully_qualified_name()}: parameter walkers is empty')
+            raise ParameterError(f'{self.get_fully_qualified_name()}: parameter walkers is empty')
         try:
-            self.model_cls = model_class(self.get_parameter('model').value)
+            model_cls = model_class(p['model'])
         except ValueError as exc:
-            raise HostError(str(exc)) from None
-        h = self.get_parameter('coupling_step').value
-        if not (math.isfinite(h) and h > 0):
-            raise HostError(f'coupling_step must be > 0 s, got {h!r}')
-        w0 = self.get_parameter('deck_natural_frequency').value
-        if not (math.isfinite(w0) and w0 > 0):
-            raise HostError(f'deck_natural_frequency must be > 0 rad/s, got {w0!r}')
-        self.h = round(h * 1e9) * 1e-9
-        self.expected_subscribers = int(self.get_parameter('expected_force_subscribers').value)
-        self.discovery_timeout = float(self.get_parameter('discovery_timeout').value)
+            raise ParameterError(str(exc)) from None
+        self.expected_subscribers = p['expected_force_subscribers']
+        self.discovery_timeout = p['discovery_timeout']
+        self.walker_nodes = [WalkerNode(n, model_cls, context=self.context) for n in names]
+        values = {name: np.array([w.values[name] for w in self.walker_nodes])
+                  for name in model_cls.all_parameters()}
+        self.crowd = CrowdHost(names, model_cls(values, p['deck_natural_frequency']),
+                               values['join_time'], values['leave_time'],
+                               topics.to_ns(p['coupling_step']))
 
-        self.walker_nodes = [WalkerNode(n, self.model_cls, context=self.context) for n in names]
-        self.names = names
-        values = {spec.name: np.array([w.values[spec.name] for w in self.walker_nodes])
-                  for spec in self.model_cls.all_parameters()}
-        self.join_ns = np.round(values['join_time'] * 1e9).astype(np.int64)
-        leave = values['leave_time']
-        finite = np.where(np.isinf(leave), 0.0, leave)
-        self.leave_ns = np.where(np.isinf(leave), 2 ** 62, np.round(finite * 1e9)).astype(np.int64)
-        self.model = self.model_cls(values, w0)
-
-        self.force_pub = self.create_publisher(JointState, protocol.FOOT_FORCES.name,
-                                               protocol.FOOT_FORCES.qos_profile)
-        self.deck_sub = self.create_subscription(JointTrajectory, protocol.DECK.name,
-                                                 self._on_deck, protocol.DECK.qos_profile,
+        self.force_pub = self.create_publisher(JointState, topics.FOOT_FORCES.name,
+                                               qos.profile(topics.FOOT_FORCES))
+        self.deck_sub = self.create_subscription(JointTrajectory, topics.DECK.name,
+                                                 self._on_deck, qos.profile(topics.DECK),
                                                  raw=True)
-        self.events_sub = self.create_subscription(DiagnosticArray, protocol.EVENTS.name,
-                                                   self._on_events, protocol.EVENTS.qos_profile)
+        self.events_sub = self.create_subscription(DiagnosticArray, topics.EVENTS.name,
+                                                   self._on_events, qos.profile(topics.EVENTS))
         self.finished = False
-        self.last_t_ns = -1
-        self._active = None
-        self._reply = BatchWriter(self.get_name())   # name bytes kept between steps
+        self._reply = ForceBatchWriter(self.get_name())   # name bytes kept between steps
 
-    def _wait_for_subscribers(self):
-        """Do not send the first reply before the bridge (and recorder) match us."""
+    def wait_for_subscribers(self, stop) -> bool:
+        """Before the first reply: the bridge (and recorder) must match our publisher.
+
+        VOLATILE samples written before matching are not delivered.  Deck
+        states that arrive meanwhile wait in the subscription's history.
+        """
         start = time.monotonic()
         while self.force_pub.get_subscription_count() < self.expected_subscribers:
-            if time.monotonic() - start > self.discovery_timeout:
-                raise HostError('the bridge never subscribed to our foot forces')
+            if stop() or time.monotonic() - start > self.discovery_timeout:
+                return False
             time.sleep(0.01)
+        return True
 
     def _on_deck(self, data: bytes):
         state = read_deck(data)
-        if state is None or state[0] <= self.last_t_ns:
+        if state is None:
             return
-        t_ns, y, v, a = state
-        if self.last_t_ns < 0:
-            self._wait_for_subscribers()
-        elif t_ns - self.last_t_ns != round(self.h * 1e9):
-            self.get_logger().warn(
-                f'deck step {(t_ns - self.last_t_ns) * 1e-9:g} s differs from coupling_step '
-                f'{self.h:g} s', once=True)
-        self.last_t_ns = t_ns
-        deck = DeckSample(t_ns * 1e-9, y, v, a)
-        active = (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
-        reply = self.model.step(deck, self.h, active)
-        if not active.any():
+        irregular = self.crowd.irregular_steps
+        reply = self.crowd.step(DeckSample(*state))
+        if self.crowd.irregular_steps > irregular:
+            self.get_logger().warn(f'deck states are not {self.crowd.h:g} s apart '
+                                   '(coupling_step differs from the bridge\'s?)', once=True)
+        if reply is None:
             return
-        out = self._reply
-        if self._active is None or not np.array_equal(active, self._active):
-            # someone joined or left: new name list (everyone: no index copies)
-            self._active = active
-            everyone = bool(active.all())
-            self._active_idx = slice(None) if everyone else np.flatnonzero(active)
-            out.set_names(self.names if everyone else [self.names[i] for i in self._active_idx])
-        idx = self._active_idx
-        self.force_pub.publish(out.encode(t_ns, reply.phase[idx], reply.impulsive[idx],
-                                          reply.continuous[idx]))
+        if reply.names_changed:
+            self._reply.set_names(reply.names)
+        self.force_pub.publish(self._reply.encode(
+            reply.t_ns, continuous=reply.continuous, impulsive=reply.impulsive,
+            phase=reply.phase))
 
     def _on_events(self, msg: DiagnosticArray):
-        if any(s.name == '/bridge' and s.message == protocol.EVENT_FINISHED for s in msg.status):
+        if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED for s in msg.status):
             self.finished = True
 
 
@@ -179,18 +136,20 @@ def main(argv=None):
     signal.signal(signal.SIGTERM, request_stop)
     try:
         host = HostNode()
-    except HostError as exc:
+    except ParameterError as exc:
         print(f'pedestrian_node: error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
+        return EXIT_BAD_PARAMETER
     executor = SubscriptionSpinner(host.context, [host.deck_sub, host.events_sub])
-    rc = 0
-    try:
+    rc = EXIT_OK
+    if not host.wait_for_subscribers(lambda: stop['requested']):
+        if not stop['requested']:
+            print(f'pedestrian_node: error: the bridge never subscribed to our foot forces '
+                  f'within {host.discovery_timeout:g} s', file=sys.stderr)
+            rc = EXIT_DISCOVERY
+    else:
         while not (host.finished or stop['requested']):
             executor.spin_once(timeout_sec=0.1)
-    except HostError as exc:
-        print(f'pedestrian_node: error: {exc}', file=sys.stderr)
-        rc = 3
     for w in host.walker_nodes:
         w.destroy_node()
     host.destroy_node()

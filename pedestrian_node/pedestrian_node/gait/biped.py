@@ -16,7 +16,7 @@ that force, so the two are solved together:
     zp'' = -b zpd - k zp - mu F r_z
 
 Everything is a CasADi expression, so the same functions run numerically (a
-test, an agent) and symbolically (the optimiser).
+test, an agent) and symbolically (the optimizer).
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ IPOPT through slack variables: at every RK node ``P = p+ - p-`` with
 ``p+, p- >= 0``, and the works are trapezoidal quadratures of ``p+`` and
 ``p-``; since both cost, one of them is 0 at the optimum.  (A smoothed
 ``max(P, 0)`` was tried first: its curvature at ``P = 0``, exactly where a
-straight-leg gait lives, stalled IPOPT.)  If the optimiser rediscovers inverted-pendulum
+straight-leg gait lives, stalled IPOPT.)  If the optimizer rediscovers inverted-pendulum
 walking, the leg stays near full length with zero power for most of stance,
 and the work concentrates in brief force peaks at the transitions (the
 paper's "impulse-like" push-off and heel-strike).
@@ -34,7 +34,8 @@ import casadi as ca
 import numpy as np
 
 from . import cost as metabolic
-from .ip_problem import KINDS, NS, GaitError, Solution, trajectory
+from .errors import GaitError
+from .ip_problem import KINDS, NS, Solution, trajectory
 from .units import Platform
 
 F_MAX = 4.0

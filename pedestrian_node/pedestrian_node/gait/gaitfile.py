@@ -4,7 +4,7 @@ A plain JSON document, versioned::
 
     {"format": "crowdbridge-gait", "version": 1,
      "units": {...},                 # non-dimensional; the SI scales of the model
-     "request": {...},               # what was optimised (Request fields)
+     "request": {...},               # what was optimized (Request fields)
      "structure": {...},             # the NLP's structure (intervals per step, ...)
      "parameters": {...},            # k, b, mu, amplitude, speed, ... (non-dim)
      "solver": {"status", "success", "iterations", "solve_seconds"},
@@ -13,7 +13,7 @@ A plain JSON document, versioned::
         {"initial_state": {"x": .., ..., "zpd": ..}, "foot": [xf, zf],
          "step_time": .., "push_off": .., "heel_strike": ..}, ...],
      "stride_length": ..,
-     "decision_vector": [...],       # exact optimiser variables
+     "decision_vector": [...],       # exact optimizer variables
      "multipliers": {"bounds": [...], "constraints": [...]}}   # IPOPT's, for warm starts
 
 Floats are written with ``repr`` (JSON's own), so loading gives back the
@@ -30,15 +30,12 @@ from pathlib import Path
 import numpy as np
 
 from .biped import STATE
+from .errors import GaitFileError
 from .ip_problem import NS, Solution, Structure, trajectory, unpack
 from .units import Units
 
 FORMAT = 'crowdbridge-gait'
 VERSION = 1
-
-
-class GaitFileError(ValueError):
-    """A gait file that cannot be read."""
 
 
 def _clean(obj):

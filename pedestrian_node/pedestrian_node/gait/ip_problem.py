@@ -33,16 +33,13 @@ import numpy as np
 
 from . import cost as metabolic
 from .biped import F as BIPED
+from .errors import GaitError
 from .units import Platform
 
 NS = 8                 # free state components per step start (J and D start at 0)
 PER_STEP = NS + 2      # s0, T, I
 NW = 2 * PER_STEP + 3  # + xf2, zf2, D
 KINDS = ('ground', 'treadmill', 'bridge')
-
-
-class GaitError(ValueError):
-    """An optimisation request that cannot be posed."""
 
 
 @dataclass(frozen=True)
@@ -301,7 +298,7 @@ class IPGaitProblem:
 
 
 def simulate_step(s0, foot, platform, step_time, intervals):
-    """Integrate one IP stance numerically with the optimiser's own RK4."""
+    """Integrate one IP stance numerically with the optimizer's own RK4."""
     s = np.concatenate([s0, [0.0, 0.0]])
     dt = step_time / intervals
     plat = np.array([platform.k, platform.b, platform.mu])
@@ -348,7 +345,7 @@ def planar_guess(step_angle=0.26, speed=0.3, lateral=0.0) -> np.ndarray:
 
 
 def trajectory(sol: Solution, samples_per_interval: int = 1) -> dict:
-    """Re-simulate a solution with the optimiser's own RK4: states, forces, impulses.
+    """Re-simulate a solution with the optimizer's own RK4: states, forces, impulses.
 
     Returns per step ``i``: ``t`` (from the stride start), ``state`` (rows of
     :data:`~.biped.STATE`), ``force``, the foot ``(xf, zf)``, and the push-off

@@ -4,7 +4,7 @@
     library.names()                    # ['bridge_n1000_d0.4', ..., 'planar', ...]
     sol = library.load('planar')       # a Solution, as gaitfile.load returns
 
-Rebuild with the current optimiser (overwrites the shipped files):
+Rebuild with the current optimizer (overwrites the shipped files):
 
     python -m pedestrian_node.gait.library --rebuild
 """

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .ip_problem import NS, PER_STEP, GaitError, IPGaitProblem, Solution, Structure, planar_guess
+from .errors import GaitError
+from .ip_problem import NS, PER_STEP, IPGaitProblem, Solution, Structure, planar_guess
 from .units import Platform
 
 _PROBLEMS: dict[Structure, IPGaitProblem] = {}
@@ -29,7 +30,7 @@ def problem(structure: Structure) -> IPGaitProblem:
 
 @dataclass(frozen=True)
 class Request:
-    """An optimisation request in the paper's non-dimensional units."""
+    """An optimization request in the paper's non-dimensional units."""
 
     kind: str = 'ground'               # ground (planar), treadmill, bridge
     speed: float | None = None         # fixed forward speed, or free

@@ -1,6 +1,6 @@
 """Walker models, by the name the ``model`` parameter uses."""
 
-from .base import COMMON_PARAMETERS, CrowdModel, CrowdReply, DeckSample, WalkerParameter
+from .base import COMMON_PARAMETERS, CrowdModel, CrowdReply, DeckSample
 from .oscillator import OscillatorCrowd
 
 MODELS: dict[str, type[CrowdModel]] = {OscillatorCrowd.name: OscillatorCrowd}
@@ -16,4 +16,4 @@ def model_class(name: str) -> type[CrowdModel]:
 
 
 __all__ = ['COMMON_PARAMETERS', 'CrowdModel', 'CrowdReply', 'DeckSample', 'MODELS',
-           'OscillatorCrowd', 'WalkerParameter', 'model_class']
+           'OscillatorCrowd', 'model_class']

@@ -10,6 +10,11 @@ Units at this interface are SI and REP 103: the deck's lateral displacement
 ``y`` (m, positive left) and the mean lateral force of each foot *on the
 deck* over the coupling interval (N).  A model that works non-dimensionally
 (the energy-optimal biped of ``docs/model.md``) converts here, once.
+
+Each model declares its per-walker parameters as a table of
+:class:`~crowdbridge_protocol.parameters.ParameterSpec` (name, unit, range,
+default): the scenario check, the walker node's declarations and
+``docs/parameters.md`` all read it.
 """
 
 from __future__ import annotations
@@ -21,15 +26,10 @@ from typing import ClassVar
 
 import numpy as np
 
+from crowdbridge_protocol.deck_motion import DeckSample
+from crowdbridge_protocol.parameters import ParameterSpec
 
-@dataclass(frozen=True)
-class DeckSample:
-    """The deck state the walkers feel at the start of a coupling step (SI)."""
-
-    time: float          # s
-    position: float      # m
-    velocity: float      # m/s
-    acceleration: float  # m/s^2
+__all__ = ['COMMON_PARAMETERS', 'CrowdModel', 'CrowdReply', 'DeckSample']
 
 
 @dataclass
@@ -48,36 +48,13 @@ class CrowdReply:
     impulsive: np.ndarray
 
 
-@dataclass(frozen=True)
-class WalkerParameter:
-    """A per-walker parameter: its name, unit, default and the values allowed."""
-
-    name: str
-    unit: str
-    default: float | None   # None: the scenario or the model must give it
-    minimum: float = -math.inf
-    minimum_inclusive: bool = True
-    description: str = ''
-
-    def check(self, value: float, who: str = 'walker') -> float:
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError(f'{who}: {self.name} must be finite, got {value!r}')
-        bad = value < self.minimum if self.minimum_inclusive else value <= self.minimum
-        if bad:
-            op = '>=' if self.minimum_inclusive else '>'
-            raise ValueError(f'{who}: {self.name} must be {op} {self.minimum:g} {self.unit},'
-                             f' got {value!r}')
-        return value
-
-
 # Parameters every model has, whatever its dynamics.
 COMMON_PARAMETERS = (
-    WalkerParameter('mass', 'kg', 70.0, 0.0, False, 'body mass'),
-    WalkerParameter('join_time', 's', 0.0, 0.0, True, 'simulation time the walker steps on'),
-    WalkerParameter('leave_time', 's', math.inf, 0.0, False,
-                    'simulation time the walker steps off (inf: stays)'),
-    WalkerParameter('seed', '1', 0.0, 0.0, True, "the walker's own random seed"),
+    ParameterSpec('mass', 'kg', 70.0, 0.0, False, 'body mass'),
+    ParameterSpec('join_time', 's', 0.0, 0.0, True, 'simulation time the walker steps on'),
+    ParameterSpec('leave_time', 's', math.inf, 0.0, False,
+                  'simulation time the walker steps off (inf: stays; -1 in a resolved file)'),
+    ParameterSpec('seed', '1', 0.0, 0.0, True, "the walker's own random seed", scenario=False),
 )
 
 
@@ -87,7 +64,7 @@ class CrowdModel(ABC):
     #: name used by the ``model`` parameter and ``--model``
     name: ClassVar[str]
     #: model-specific per-walker parameters
-    parameters: ClassVar[tuple[WalkerParameter, ...]]
+    parameters: ClassVar[tuple[ParameterSpec, ...]]
 
     def __init__(self, walkers: dict[str, np.ndarray], deck_natural_frequency: float):
         """``walkers`` maps each parameter name to an array, one entry per walker."""
@@ -96,8 +73,9 @@ class CrowdModel(ABC):
         self.deck_natural_frequency = float(deck_natural_frequency)
 
     @classmethod
-    def all_parameters(cls) -> tuple[WalkerParameter, ...]:
-        return COMMON_PARAMETERS + cls.parameters
+    def all_parameters(cls) -> dict[str, ParameterSpec]:
+        """The walker's parameter table: the common ones, then the model's."""
+        return {p.name: p for p in COMMON_PARAMETERS + cls.parameters}
 
     @abstractmethod
     def step(self, deck: DeckSample, h: float, active: np.ndarray) -> CrowdReply:

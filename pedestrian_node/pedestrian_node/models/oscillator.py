@@ -25,7 +25,10 @@ import math
 
 import numpy as np
 
-from .base import CrowdModel, CrowdReply, DeckSample, WalkerParameter
+from crowdbridge_protocol.deck_motion import amplitude_and_phase
+from crowdbridge_protocol.parameters import ParameterSpec
+
+from .base import CrowdModel, CrowdReply, DeckSample
 
 TWO_PI = 2.0 * math.pi
 
@@ -35,14 +38,14 @@ class OscillatorCrowd(CrowdModel):
 
     name = 'oscillator'
     parameters = (
-        WalkerParameter('lateral_frequency', 'rad/s', None, 0.0, False,
+        ParameterSpec('lateral_frequency', 'rad/s', None, 0.0, False,
                         'Omega_i, natural frequency of the lateral gait cycle'),
-        WalkerParameter('initial_phase', 'rad', None, description='theta_i at joining'),
-        WalkerParameter('force_amplitude', 'N', 30.0, 0.0, True,
+        ParameterSpec('initial_phase', 'rad', None, description='theta_i at joining'),
+        ParameterSpec('force_amplitude', 'N', 30.0, 0.0, True,
                         'G, amplitude of the lateral foot force'),
-        WalkerParameter('coupling', '1/(m s)', 16.0, 0.0, True,
+        ParameterSpec('coupling', '1/(m s)', 16.0, 0.0, True,
                         'C, sensitivity of the gait phase to deck motion'),
-        WalkerParameter('phase_lag', 'rad', math.pi / 2, description='alpha'),
+        ParameterSpec('phase_lag', 'rad', math.pi / 2, description='alpha'),
     )
 
     def __init__(self, walkers, deck_natural_frequency):
@@ -67,8 +70,7 @@ class OscillatorCrowd(CrowdModel):
         phase only need ``theta + c Omega h`` and ``C A h s_j``.
         """
         w0 = self.deck_natural_frequency
-        amplitude = math.hypot(deck.position, deck.velocity / w0)
-        psi = math.atan2(w0 * deck.position, deck.velocity)
+        amplitude, psi = amplitude_and_phase(deck.position, deck.velocity, w0)
         if self._drift_h != h:            # Omega h/2 and Omega h, per walker
             self._drift_h = h
             self._half_drift = 0.5 * h * self.omega

@@ -6,7 +6,8 @@
     crowdbridge optimize planar|treadmill|bridge [--speed V] ... [--save FILE] [--json]
     crowdbridge figure 2a|3ab|3cd|s4|s6 [--out DIR]
 
-Exit codes: 0 success, 1 the optimiser found no optimal gait, 2 bad input,
+Exit codes: 0 success, 1 the optimizer found no optimal gait (or a bug: an
+unexpected exception, shown with its traceback), 2 bad input (one message),
 3 a node failed, 4 walkers were lost (the run finished without them),
 130 interrupted (the recording is valid).
 """
@@ -20,9 +21,17 @@ import os
 import sys
 from pathlib import Path
 
-from . import optimise_cli
+from crowdbridge_protocol.parameters import ParameterError
+from pedestrian_node.gait.errors import GaitError, GaitFileError
+
+from . import optimize_cli
 from . import scenario as scenario_mod
 from .launcher import EXIT_BAD_INPUT, EXIT_OK, Run
+from .report import ReportError
+
+#: what a user's input can get wrong: one message and exit 2.  Anything else is
+#: a bug and keeps its traceback.
+BAD_INPUT = (ParameterError, ReportError, GaitError, GaitFileError)
 
 SCENARIOS = Path(__file__).parent / 'scenarios'
 
@@ -83,7 +92,7 @@ def build_parser():
     _add_run_options(sw, sweep=True)
     sw.add_argument('--out', type=Path, help='sweep directory (default runs/sweep_<date>_<time>)')
 
-    optimise_cli.add_parsers(sub, _float)
+    optimize_cli.add_parsers(sub, _float)
     return parser
 
 
@@ -164,12 +173,11 @@ def cmd_sweep(args) -> int:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .report import ReportError
     commands = {'run': cmd_run, 'report': cmd_report, 'sweep': cmd_sweep,
-                'optimize': optimise_cli.cmd_optimize, 'figure': optimise_cli.cmd_figure}
+                'optimize': optimize_cli.cmd_optimize, 'figure': optimize_cli.cmd_figure}
     try:
         return commands[args.command](args)
-    except (scenario_mod.ScenarioError, ReportError, ValueError) as exc:
+    except BAD_INPUT as exc:
         print(f'crowdbridge {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

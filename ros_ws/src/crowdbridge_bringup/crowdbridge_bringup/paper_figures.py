@@ -1,4 +1,4 @@
-"""Plots of the paper's figures from the optimiser's sweeps, with the paper's statements."""
+"""Plots of the paper's figures from the optimizer's sweeps, with the paper's statements."""
 
 from __future__ import annotations
 

@@ -46,8 +46,8 @@ from rosbags.rosbag2.storage_mcap import Channel as McapChannel
 from rosbags.rosbag2.storage_mcap import McapWriter, write_channel, write_string
 from rosbags.typesys import Stores, get_typestore
 
-from bridge_node import protocol
-from bridge_node.spinning import SubscriptionSpinner
+from crowdbridge_protocol import qos, topics
+from crowdbridge_protocol.spinning import SubscriptionSpinner
 
 # rosbag2 writes "infinite" QoS durations this way.
 _INFINITE = QosTime(sec=2147483647, nsec=4294967295)
@@ -134,7 +134,7 @@ class Rosbag2Writer(Writer):
 class BagWriter:
     """A rosbag2 MCAP writer for the co-simulation topics (rosbags underneath)."""
 
-    def __init__(self, directory: Path, topics=None):
+    def __init__(self, directory: Path, recorded=None):
         check_output(directory)
         self.directory = directory
         self.writer = Rosbag2Writer(directory, version=Writer.VERSION_LATEST,
@@ -143,10 +143,10 @@ class BagWriter:
         self.writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
-        for topic in topics or [t for t in protocol.TOPICS if t.recorded]:
+        for topic in recorded or [t for t in topics.TOPICS if t.recorded]:
             self.connections[topic.name] = self.writer.add_connection(
                 topic.name, topic.type, typestore=typestore,
-                offered_qos_profiles=[rosbags_qos(topic.qos_profile)])
+                offered_qos_profiles=[rosbags_qos(qos.profile(topic))])
         self.count = 0
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int | None = None) -> None:
@@ -162,7 +162,7 @@ class CrowdRecorder(Node):
     """Subscribes raw to every recorded topic and writes each message as it comes."""
 
     def __init__(self):
-        super().__init__('crowd_recorder', **protocol.LEAN_NODE)
+        super().__init__(topics.RECORDER_NODE_NAME, **qos.LEAN_NODE)
         output = self.declare_parameter('output', '').value
         self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
         if not output:
@@ -171,19 +171,19 @@ class CrowdRecorder(Node):
         self.finished = False
         self.last_message = time.monotonic()
         self.subs = []
-        for topic in protocol.TOPICS:
+        for topic in topics.TOPICS:
             if topic.name in bag.connections:
                 self.subs.append(self.create_subscription(
-                    protocol.message_class(topic.type), topic.name, self._writer_for(topic),
-                    topic.qos_profile, raw=True))
+                    topics.message_class(topic.type), topic.name, self._writer_for(topic),
+                    qos.profile(topic), raw=True))
 
     def _writer_for(self, topic):
         def on_message(cdr: bytes):
             self.bag.write(topic.name, cdr)
             self.last_message = time.monotonic()
-            if topic.name == protocol.EVENTS.name:
+            if topic.name == topics.EVENTS.name:
                 msg = deserialize_message(cdr, DiagnosticArray)
-                if any(s.name == '/bridge' and s.message == protocol.EVENT_FINISHED
+                if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED
                        for s in msg.status):
                     self.finished = True
         return on_message

@@ -1,57 +1,63 @@
-"""The co-simulation without ROS: the same objects, stepped in one process.
+"""The co-simulation without ROS: the same cores, wired in one process.
 
-The nodes carry exactly these pieces (the roster, the deck integrator and
-the walker model) over DDS, so a ROS run must reproduce this loop's deck
-states bit for bit: the tests check that, and then use this loop for the
-long parameter sweeps that would be slow over DDS.
+The nodes carry exactly these objects over DDS -- a
+:class:`~bridge_node.master.DeckMaster` in ``/bridge`` and one
+:class:`~pedestrian_node.crowd_host.CrowdHost` per host process -- so a ROS
+run reproduces this loop's deck states bit for bit: the tests check that,
+and then use this loop for the long parameter sweeps that would be slow
+over DDS.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from bridge_node.deck import DeckIntegrator
-from bridge_node.lockstep import Roster
-from pedestrian_node.models import DeckSample, model_class
+from bridge_node.master import DeckMaster, roster_from
+from crowdbridge_protocol import topics
+from pedestrian_node.crowd_host import CrowdHost
+from pedestrian_node.models import model_class
 
 from .scenario import Scenario, sample_crowd
 
 
+def crowd_hosts(s: Scenario, walkers: list[dict], h_ns: int) -> list[CrowdHost]:
+    """The scenario's walkers, ``per_process`` to a host, as the launcher groups them."""
+    cls = model_class(s.model)
+    w0 = s.deck_parameters().natural_frequency
+    hosts = []
+    for start in range(0, len(walkers), s.per_process):
+        group = walkers[start:start + s.per_process]
+        values = {name: np.array([w[name] for w in group]) for name in cls.all_parameters()}
+        hosts.append(CrowdHost([w['name'] for w in group], cls(values, w0),
+                               values['join_time'], values['leave_time'], h_ns))
+    return hosts
+
+
 def simulate(s: Scenario, initial_displacement: float | None = None):
     """Deck states ``(t, y, v, a)`` at the start of every step, and R per step."""
-    deck = s.deck_parameters()
     walkers = sample_crowd(s)
-    h_ns = round(s.coupling_step * 1e9)
-    h = h_ns * 1e-9
-    integ = DeckIntegrator(deck, h)
-    roster = Roster([w['name'] for w in walkers],
-                    [round(w['join_time'] * 1e9) for w in walkers],
-                    [2 ** 62 if math.isinf(w['leave_time']) else round(w['leave_time'] * 1e9)
-                     for w in walkers])
-    cls = model_class(s.model)
-    values = {p.name: np.array([w[p.name] for w in walkers]) for p in cls.all_parameters()}
-    model = cls(values, deck.natural_frequency)
-    join_ns, leave_ns = roster.join_ns, roster.leave_ns
-    slots = np.arange(len(walkers))
-    n = max(1, round(s.duration / h))
-    y = s.deck.get('initial_displacement', 0.0) if initial_displacement is None \
+    h_ns = topics.to_ns(s.coupling_step)
+    y0 = s.deck.get('initial_displacement', 0.0) if initial_displacement is None \
         else initial_displacement
-    v = s.deck.get('initial_velocity', 0.0)
-    a = integ.acceleration(y, v, 0.0)
-    out = np.zeros((n, 4))
-    order = np.full(n, np.nan)
-    for k in range(n):
-        t_ns = k * h_ns
-        out[k] = (t_ns * 1e-9, y, v, a)
-        roster.begin_step(k, t_ns)
-        active = (join_ns <= t_ns) & (t_ns < leave_ns)
-        reply = model.step(DeckSample(t_ns * 1e-9, y, v, a), h, active)
-        if active.any():
-            roster.answer(slots[active], t_ns, reply.continuous[active], reply.impulsive[active])
-            order[k] = abs(np.mean(np.exp(1j * reply.phase[active])))
-        cont, total = roster.forces()
-        y, v = integ.advance(y, v, total)
-        a = integ.acceleration(y, v, cont)
+    master = DeckMaster(s.deck_parameters(), h_ns, round(s.duration / (h_ns * 1e-9)),
+                        roster_from([w['name'] for w in walkers],
+                                    [w['join_time'] for w in walkers],
+                                    [w['leave_time'] for w in walkers]),
+                        y0, s.deck.get('initial_velocity', 0.0))
+    hosts = crowd_hosts(s, walkers, h_ns)
+    out = np.zeros((master.steps, 4))
+    order = np.full(master.steps, np.nan)
+    while not master.done:
+        deck, _ = master.begin_step()
+        out[master.step] = (deck.time, deck.position, deck.velocity, deck.acceleration)
+        phases = []
+        for i, host in enumerate(hosts):
+            reply = host.step(deck)
+            if reply is not None:
+                slots = master.roster.slots(reply.names, cache_key=topics.host_name(i))
+                master.answer(slots, reply.t_ns, reply.continuous, reply.impulsive)
+                phases.append(reply.phase)
+        if phases:
+            order[master.step] = abs(np.mean(np.exp(1j * np.concatenate(phases))))
+        master.complete_step()
     return out, order

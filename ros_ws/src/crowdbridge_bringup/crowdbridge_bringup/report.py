@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bridge_node import protocol
+from crowdbridge_protocol import topics
+from crowdbridge_protocol.codec import batch_from_message
 
 from . import analysis
 
@@ -54,23 +55,23 @@ def load_run(directory: str | Path) -> RunData:
         with AnyReader([directory]) as reader:
             for conn, _, raw in reader.messages():
                 msg = reader.deserialize(raw, conn.msgtype)
-                if conn.topic == protocol.DECK.name:
+                if conn.topic == topics.DECK.name:
                     p = msg.points[0]
                     t.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
                     pos.append(p.positions[0])
                     vel.append(p.velocities[0])
                     acc.append(p.accelerations[0])
-                elif conn.topic == protocol.FOOT_FORCES.name:
-                    ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-                    phases.setdefault(ns, []).append(np.asarray(msg.position))
-                elif conn.topic == protocol.EVENTS.name:
+                elif conn.topic == topics.FOOT_FORCES.name:
+                    batch = batch_from_message(msg)
+                    phases.setdefault(batch.stamp_ns, []).append(batch.phase)
+                elif conn.topic == topics.EVENTS.name:
                     for s in msg.status:
                         values = {kv.key: kv.value for kv in s.values}
-                        if s.message == protocol.EVENT_LOST:
+                        if s.message == topics.EVENT_LOST:
                             lost.append(s.name.rsplit('/', 1)[-1])
-                        elif s.message == protocol.EVENT_STARTED:
+                        elif s.message == topics.EVENT_STARTED:
                             info = values
-                        elif s.message == protocol.EVENT_FINISHED:
+                        elif s.message == topics.EVENT_FINISHED:
                             finished = True
     except ReportError:
         raise

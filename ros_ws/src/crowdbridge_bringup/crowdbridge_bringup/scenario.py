@@ -20,11 +20,19 @@ Each walker's values are drawn from its own random stream, seeded by
 ``(seed, walker index)``: the crowd does not depend on how it is spread over
 processes.  :func:`resolve` turns a scenario into the parameter file every
 node of the run reads (``--params-file``), written into the run directory as
-``scenario.yaml`` so a run can be repeated exactly.
+``scenario.yaml``.  That *resolved* file is a scenario too: :func:`load`
+recognises it (it has a section per node), checks every node's section
+against the node's parameter table, and a run of it starts exactly those
+nodes with exactly those values, so it repeats the recorded run.
+
+Values are checked against the nodes' own parameter tables
+(:mod:`bridge_node.parameters`, :mod:`pedestrian_node.parameters`, each
+model's walker table): one rule per parameter, here and in the node.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -32,20 +40,22 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from bridge_node import protocol
 from bridge_node.deck import DeckParameters
+from bridge_node.parameters import BRIDGE_PARAMETERS, MIN_COUPLING_STEP
+from crowdbridge_protocol import topics
+from crowdbridge_protocol.parameters import ParameterError, check_all, few
 from pedestrian_node.models import model_class
+from pedestrian_node.parameters import HOST_PARAMETERS
 
 TWO_PI = 2.0 * math.pi
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ParameterError):
     """A scenario is malformed or out of range; the message says where."""
 
 
-BRIDGE_KEYS = {'mass': float, 'damping': float, 'stiffness': float, 'damping_scale': float,
-               'stiffness_scale': float, 'initial_displacement': float,
-               'initial_velocity': float, 'loss_timeout': float}
+#: /bridge keys a scenario sets (the rest of the bridge's table is written by ``run``)
+BRIDGE_KEYS = {k: float for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
 RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float}
 CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers'}
 ARRIVAL_KEYS = {'initial', 'batch', 'interval'}
@@ -85,7 +95,7 @@ class Scenario:
     arrival: Arrival = Arrival()
     walkers: dict = field(default_factory=dict)      # per-walker parameter specs
     source: str = '<defaults>'
-
+    resolved: dict | None = None    # a resolved parameter file, run as it is
     def deck_parameters(self) -> DeckParameters:
         d = self.deck
         return DeckParameters.scaled(
@@ -99,7 +109,13 @@ class Scenario:
 
     def with_overrides(self, **kw) -> Scenario:
         """The scenario with command-line values in place (None: keep)."""
-        return validate(replace(self, **{k: v for k, v in kw.items() if v is not None}))
+        kw = {k: v for k, v in kw.items() if v is not None}
+        if self.resolved is not None and kw:
+            options = ', '.join('--' + k.replace('_', '-') for k in kw)
+            raise ScenarioError(f'{self.source} is the resolved parameter file of a run: it runs '
+                                f'as it is, without {options} (change the scenario it came '
+                                'from instead)')
+        return validate(replace(self, **kw))
 
 
 def _number(value, where, kind=float):
@@ -156,9 +172,11 @@ def parse(doc, source='<scenario>') -> Scenario:
         doc = {}
     if not isinstance(doc, dict):
         raise ScenarioError(f'{source}: a scenario is a mapping of /**, /bridge and /crowd')
+    if any(_is_node_section(k) for k in doc):
+        return parse_resolved(doc, source)
     unknown = set(doc) - {'/**', '/bridge', '/crowd'}
     if unknown:
-        raise ScenarioError(f'{source}: unknown section(s) {sorted(unknown)}; '
+        raise ScenarioError(f'{source}: unknown section(s) {few(sorted(map(str, unknown)))}; '
                             'expected /**, /bridge, /crowd')
     run = _section(doc, '/**', source)
     bridge = _section(doc, '/bridge', source)
@@ -167,7 +185,7 @@ def parse(doc, source='<scenario>') -> Scenario:
                                (crowd, CROWD_KEYS, '/crowd')):
         bad = set(params) - set(keys)
         if bad:
-            raise ScenarioError(f'{source}: unknown parameter(s) in {name}: {sorted(bad)}; '
+            raise ScenarioError(f'{source}: unknown parameter(s) in {name}: {few(sorted(bad))}; '
                                 f'known: {sorted(keys)}')
     deck = {k: _number(v, f'{source}: /bridge {k}') for k, v in bridge.items()}
     kw = {k: _number(v, f'{source}: /** {k}', RUN_KEYS[k]) for k, v in run.items()}
@@ -194,23 +212,24 @@ def parse(doc, source='<scenario>') -> Scenario:
 
 
 def validate(s: Scenario) -> Scenario:
-    """Check ranges; raise ScenarioError with the first problem found."""
+    """Check ranges; raise ScenarioError with the first problem found.
+
+    Returns the scenario with walker values normalised (numbers as floats);
+    the scenario given is not changed.
+    """
     try:
         s.deck_parameters()
+        check_all({k: BRIDGE_PARAMETERS[k] for k in BRIDGE_KEYS}, s.deck, '/bridge ')
     except ValueError as exc:
         raise ScenarioError(f'{s.source}: {exc}') from None
-    for k in ('damping_scale', 'stiffness_scale'):
-        if s.deck.get(k, 1.0) < 0:
-            raise ScenarioError(f'{s.source}: /bridge {k} must be >= 0, got {s.deck[k]!r}')
-    if s.deck.get('loss_timeout', 10.0) <= 0:
-        raise ScenarioError(f'{s.source}: /bridge loss_timeout must be > 0 s')
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ScenarioError(f'duration must be > 0 s, got {s.duration!r}')
-    if not (math.isfinite(s.coupling_step) and s.coupling_step >= 1e-6):
-        raise ScenarioError(f'coupling_step must be >= 1e-6 s, got {s.coupling_step!r}')
+    if not (math.isfinite(s.coupling_step) and s.coupling_step >= MIN_COUPLING_STEP):
+        raise ScenarioError(f'coupling_step must be >= {MIN_COUPLING_STEP:g} s, '
+                            f'got {s.coupling_step!r}')
     if s.seed < 0:
         raise ScenarioError(f'seed must be >= 0, got {s.seed!r}')
-    if s.pedestrians <= 0:
+    if s.pedestrians <= 0 and s.resolved is None:
         raise ScenarioError(f'the crowd needs at least one pedestrian, got {s.pedestrians!r} '
                             '(for a run without walkers use --bridge-only)')
     if s.pedestrians > 9999:
@@ -225,38 +244,43 @@ def validate(s: Scenario) -> Scenario:
     if a.initial is not None:
         if a.initial < 0 or a.batch < 1 or not (a.interval >= 0 and math.isfinite(a.interval)):
             raise ScenarioError('arrival needs initial >= 0, batch >= 1 and interval >= 0 s')
-    known = {p.name for p in cls.all_parameters()} - {'seed'}
+    if s.resolved is not None:
+        return s
+    table = cls.all_parameters()
+    known = {name for name, spec in table.items() if spec.scenario}
     bad = set(s.walkers) - known
     if bad:
-        raise ScenarioError(f'{s.source}: unknown walker parameter(s) {sorted(bad)} for model '
-                            f'{s.model!r}; known: {sorted(known)}')
-    for name, spec in s.walkers.items():
-        _check_distribution(name, spec, s.source)
-        if not isinstance(spec, dict) and spec != 'deck':
-            s.walkers[name] = _number(spec, f'{s.source}: walkers.{name}')
-    return s
+        raise ScenarioError(f'{s.source}: unknown walker parameter(s) {few(sorted(bad))} for '
+                            f'model {s.model!r}; known: {sorted(known)}')
+    walkers = {name: _checked_distribution(name, spec, s.source)
+               for name, spec in s.walkers.items()}
+    return replace(s, walkers=walkers)
 
 
-def _check_distribution(name, spec, source):
+def _checked_distribution(name, spec, source):
+    """A walker parameter's value or distribution, checked; numbers as floats."""
     where = f'{source}: walkers.{name}'
-    if isinstance(spec, dict):
-        kind = spec.get('distribution')
-        need = {'normal': {'mean', 'std'}, 'normal_quantiles': {'mean', 'std'},
-                'uniform': {'low', 'high'}}.get(kind)
-        if need is None:
-            raise ScenarioError(f'{where}: distribution must be normal, normal_quantiles or '
-                                f'uniform, got {kind!r}')
-        if set(spec) != need | {'distribution'}:
-            raise ScenarioError(f'{where}: a {kind} distribution takes {sorted(need)}')
-        for k in need:
-            if not (k == 'mean' and spec[k] == 'deck'):
-                spec[k] = _number(spec[k], f'{where}.{k}')
-        if kind.startswith('normal') and spec['std'] < 0:
-            raise ScenarioError(f'{where}: std must be >= 0')
-        if kind == 'uniform' and spec['high'] < spec['low']:
-            raise ScenarioError(f'{where}: high must be >= low')
-    elif spec != 'deck':
-        _number(spec, where)
+    if spec == 'deck':
+        return spec
+    if not isinstance(spec, dict):
+        return _number(spec, where)
+    kind = spec.get('distribution')
+    need = {'normal': {'mean', 'std'}, 'normal_quantiles': {'mean', 'std'},
+            'uniform': {'low', 'high'}}.get(kind)
+    if need is None:
+        raise ScenarioError(f'{where}: distribution must be normal, normal_quantiles or '
+                            f'uniform, got {kind!r}')
+    if set(spec) != need | {'distribution'}:
+        raise ScenarioError(f'{where}: a {kind} distribution takes {sorted(need)}')
+    out = {'distribution': kind}
+    for k in sorted(need):
+        out[k] = spec[k] if (k == 'mean' and spec[k] == 'deck') else \
+            _number(spec[k], f'{where}.{k}')
+    if kind.startswith('normal') and out['std'] < 0:
+        raise ScenarioError(f'{where}: std must be >= 0')
+    if kind == 'uniform' and out['high'] < out['low']:
+        raise ScenarioError(f'{where}: high must be >= low')
+    return out
 
 
 # -- the crowd -------------------------------------------------------------
@@ -270,8 +294,8 @@ def sample_crowd(s: Scenario) -> list[dict]:
     for i in range(s.pedestrians):
         rng = np.random.default_rng([s.seed, i])
         values = {'seed': float(rng.integers(0, 2 ** 31))}
-        name = protocol.walker_name(i)
-        for p in cls.all_parameters():
+        name = topics.walker_name(i)
+        for p in cls.all_parameters().values():
             if p.name == 'seed':
                 continue
             spec = specs.get(p.name, p.default)
@@ -284,7 +308,7 @@ def sample_crowd(s: Scenario) -> list[dict]:
                 values[p.name] = value
                 continue
             try:
-                values[p.name] = p.check(value, f'walker {name}')
+                values[p.name] = p.check(value, f'walker {name}: ')
             except ValueError as exc:
                 raise ScenarioError(f'{exc} (drawn from walkers.{p.name} = {spec!r})') from None
         walkers.append({'name': name, **values})
@@ -324,7 +348,14 @@ def _draw(spec, rng, w0):
 
 
 def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> dict:
-    """The parameter file of a run: one section per node, every value explicit."""
+    """The parameter file of a run: one section per node, every value explicit.
+
+    For a resolved file (``s.resolved``) that is the file itself, with only
+    the recording's output directory (and who waits for the recorder) set
+    for this run.
+    """
+    if s.resolved is not None:
+        return _rerun(s, record_dir)
     deck = s.deck_parameters()
     walkers = [] if bridge_only else sample_crowd(s)
     hosts = [] if bridge_only else [walkers[i:i + s.per_process]
@@ -335,7 +366,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
         'coupling_step': s.coupling_step, 'duration': s.duration,
         'roster': [w['name'] for w in walkers],
         'join_times': [w['join_time'] for w in walkers],
-        'leave_times': [-1.0 if math.isinf(w['leave_time']) else w['leave_time']
+        'leave_times': [topics.STAYS if math.isinf(w['leave_time']) else w['leave_time']
                         for w in walkers],
         'expected_hosts': len(hosts), 'expect_recorder': recording,
     })
@@ -344,7 +375,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
             del bridge[k]
     params = {'/bridge': {'ros__parameters': bridge}}
     for h, group in enumerate(hosts):
-        params[f'/crowd/{protocol.host_name(h)}'] = {'ros__parameters': {
+        params[f'/crowd/{topics.host_name(h)}'] = {'ros__parameters': {
             'walkers': [w['name'] for w in group], 'model': s.model,
             'coupling_step': s.coupling_step,
             'deck_natural_frequency': deck.natural_frequency,
@@ -353,10 +384,70 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
     for w in walkers:
         values = {k: v for k, v in w.items() if k != 'name'}
         if math.isinf(values['leave_time']):
-            values['leave_time'] = -1.0
+            values['leave_time'] = topics.STAYS
         params[f'/crowd/{w["name"]}'] = {'ros__parameters': values}
     if recording:
-        params['/crowd_recorder'] = {'ros__parameters': {'output': str(record_dir)}}
+        params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {'output': str(record_dir)}}
+    return params
+
+
+def _is_node_section(key) -> bool:
+    return isinstance(key, str) and (key.startswith('/crowd/')
+                                     or key == f'/{topics.RECORDER_NODE_NAME}')
+
+
+def parse_resolved(doc: dict, source: str) -> Scenario:
+    """A resolved parameter file (``scenario.yaml`` of a run), checked node by node."""
+    sections = {k: _section(doc, k, source) for k in doc}
+    unknown = [k for k in sections if k != '/bridge' and not _is_node_section(k)]
+    if unknown:
+        raise ScenarioError(f'{source}: a resolved parameter file has /bridge and /crowd/... '
+                            f'sections only, not {few(unknown)}')
+    if '/bridge' not in sections:
+        raise ScenarioError(f'{source}: no /bridge section')
+    try:
+        bridge = check_all(BRIDGE_PARAMETERS, sections['/bridge'], '/bridge ')
+        hosts = {k: check_all(HOST_PARAMETERS, v, f'{k} ') for k, v in sections.items()
+                 if k.startswith('/crowd/host_')}
+        models = {h['model'] for h in hosts.values()}
+        if len(models) > 1:
+            raise ScenarioError(f'{source}: hosts of different models {sorted(models)}')
+        model = models.pop() if models else 'oscillator'
+        table = model_class(model).all_parameters()
+        carried = [n for h in hosts.values() for n in h.get('walkers', [])]
+        roster = bridge.get('roster', [])
+        if sorted(carried) != sorted(roster):
+            raise ScenarioError(f'{source}: the hosts carry {len(carried)} walkers, the '
+                                f'roster has {len(roster)}; they must be the same')
+        for name in carried:
+            key = f'/crowd/{name}'
+            if key not in sections:
+                raise ScenarioError(f'{source}: walker {name} has no section {key}')
+            values = dict(sections[key])
+            if values.get('leave_time') == topics.STAYS:
+                values['leave_time'] = math.inf
+            check_all(table, values, f'walker {name}: ')
+    except ValueError as exc:
+        raise ScenarioError(f'{source}: {exc}' if source not in str(exc) else str(exc)) \
+            from None
+    deck = {k: v for k, v in bridge.items() if k in BRIDGE_KEYS}
+    per_host = max((len(h.get('walkers', [])) for h in hosts.values()), default=1)
+    return validate(Scenario(
+        deck=deck, duration=bridge.get('duration', 10.0),
+        coupling_step=bridge.get('coupling_step', 0.01), model=model,
+        pedestrians=len(roster), per_process=per_host, source=source,
+        resolved={k: v for k, v in doc.items() if k != f'/{topics.RECORDER_NODE_NAME}'}))
+
+
+def _rerun(s: Scenario, record_dir: Path | None) -> dict:
+    params = copy.deepcopy(s.resolved)
+    recording = record_dir is not None
+    params['/bridge']['ros__parameters']['expect_recorder'] = recording
+    for key, section in params.items():
+        if key.startswith('/crowd/host_'):
+            section['ros__parameters']['expected_force_subscribers'] = 2 if recording else 1
+    if recording:
+        params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {'output': str(record_dir)}}
     return params
 
 

@@ -1,4 +1,4 @@
-"""The gait optimiser against the paper and against physics."""
+"""The gait optimizer against the paper and against physics."""
 
 import json
 import math
@@ -8,7 +8,8 @@ import pytest
 
 from pedestrian_node.gait import gaitfile
 from pedestrian_node.gait.biped import F as BIPED
-from pedestrian_node.gait.ip_problem import GaitError, trajectory, unpack
+from pedestrian_node.gait.errors import GaitError
+from pedestrian_node.gait.ip_problem import trajectory, unpack
 from pedestrian_node.gait.optimize import Request, optimize, problem
 from pedestrian_node.gait.units import Platform
 
@@ -211,7 +212,7 @@ def test_force_parameterised_gait_rediscovers_inverted_pendulum_walking(kind, sh
         assert power[n // 4: 3 * n // 4].max() < 0.2 * power.max()
 
 
-def test_shipped_gait_library_holds_optima_of_this_optimiser():
+def test_shipped_gait_library_holds_optima_of_this_optimizer():
     from pedestrian_node.gait import library
     assert set(library.names()) == set(library.ENTRIES)
     for name, (req, _) in library.ENTRIES.items():

@@ -1,4 +1,4 @@
-"""``crowdbridge optimize`` and ``crowdbridge figure``: the gait optimiser's commands.
+"""``crowdbridge optimize`` and ``crowdbridge figure``: the gait optimizer's commands.
 
 All numbers are non-dimensional, as in the paper: mass by the pedestrian's
 mass, length by the leg length, time by sqrt(leg length / g).
@@ -57,7 +57,7 @@ def add_parsers(sub, float_type):
 
 def cmd_optimize(args) -> int:
     from pedestrian_node.gait import gaitfile
-    from pedestrian_node.gait.ip_problem import GaitError
+    from pedestrian_node.gait.errors import GaitError
     from pedestrian_node.gait.optimize import Request, optimize, optimize_force_parameterised
     if args.force_parameterised and args.save is not None:
         raise GaitError('gait files hold inverted-pendulum gaits; --save does not take '
@@ -132,12 +132,13 @@ def cmd_figure(args) -> int:
     from tqdm import tqdm
 
     from pedestrian_node.gait import figures
+    from pedestrian_node.gait.errors import GaitError
 
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / f'figure_{args.name}.csv'
     if args.replot:
         if not csv_path.exists():
-            raise ValueError(f'no {csv_path} to replot; run the sweep first')
+            raise GaitError(f'no {csv_path} to replot; run the sweep first')
         with csv_path.open() as f:
             rows = [{k: _value(v) for k, v in r.items()} for r in csv.DictReader(f)]
         return _plot_and_report(args, rows)

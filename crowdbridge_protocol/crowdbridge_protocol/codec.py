@@ -1,4 +1,19 @@
-"""The two messages of every coupling step, written and read as CDR bytes.
+"""The messages of every coupling step, with named fields, and as CDR bytes.
+
+What the fields carry (the one table; ``msgs_doc/`` says the same):
+
+============================  ==========================  =====================================
+meaning                       ``/crowd/foot_forces``       ``/crowd/foot_force``
+                              (``JointState``, per host)   (``WrenchStamped``, per walker)
+============================  ==========================  =====================================
+``continuous`` force (N)      ``effort[i]``                ``wrench.force.y``
+``impulsive`` = impulses / h  ``velocity[i]``              ``wrench.torque.y``
+``phase`` (rad)               ``position[i]``              (none)
+============================  ==========================  =====================================
+
+Code never names ``effort`` or ``torque.y``: it writes and reads through
+:class:`ForceBatchWriter`, :class:`ForceBatchReader`, :func:`foot_force` and
+:func:`read_foot_force`, with ``continuous=``, ``impulsive=`` and ``phase=``.
 
 Each step the bridge sends the deck state (``trajectory_msgs/JointTrajectory``)
 and each host answers with one ``sensor_msgs/JointState`` whose ``name`` list
@@ -9,9 +24,9 @@ for the batch at N = 1000, ~110 us to serialise and ~120 us to deserialise
 which counts at small N.  So the nodes write and read the serialised
 messages directly:
 
-* :class:`BatchWriter` keeps the bytes of the header and name list and only
+* :class:`ForceBatchWriter` keeps the bytes of the header and name list and only
   rewrites the stamp and the three float arrays;
-* :class:`BatchReader` compares the name list's bytes with the sender's
+* :class:`ForceBatchReader` compares the name list's bytes with the sender's
   previous ones and decodes the names only when they differ;
 * :class:`DeckWriter` and :func:`read_deck` do the same for the deck state
   (one joint, one point).
@@ -38,9 +53,8 @@ import struct
 from dataclasses import dataclass
 
 import numpy as np
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
+
+from .topics import DECK_FRAME, DECK_JOINT, ns_to_stamp, stamp_to_ns
 
 ENCAPSULATION = b'\x00\x01\x00\x00'      # CDR, little endian
 _HEAD = 4                                 # alignment counts from here
@@ -100,19 +114,37 @@ class _Template:
         return offset
 
 
+#: ``JointState`` array of each named quantity of a foot-force batch
+BATCH_FIELDS = {'continuous': 'effort', 'impulsive': 'velocity', 'phase': 'position'}
+#: ``WrenchStamped`` field of each named quantity of a per-walker foot force
+FOOT_FORCE_FIELDS = {'continuous': 'wrench.force.y', 'impulsive': 'wrench.torque.y'}
+
+
+def _deserialize(data: bytes, type_name: str):
+    """Rclpy's own decoder, for messages the fast paths do not take (imported late)."""
+    from rclpy.serialization import deserialize_message
+
+    from .topics import message_class
+    return deserialize_message(data, message_class(type_name))
+
+
 @dataclass(frozen=True)
-class Batch:
-    """One decoded reply.  ``name`` is the same tuple object while it is unchanged."""
+class ForceBatch:
+    """One decoded host reply.  ``names`` is the same tuple object while it is unchanged.
+
+    Arrays are parallel to ``names``: ``continuous`` (N), ``impulsive`` (N,
+    impulses / h) and ``phase`` (rad).
+    """
 
     stamp_ns: int
     frame_id: str
-    name: tuple[str, ...]
-    position: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
+    names: tuple[str, ...]
+    continuous: np.ndarray
+    impulsive: np.ndarray
+    phase: np.ndarray
 
 
-class BatchWriter:
+class ForceBatchWriter:
     """Serialises one host's replies; the header and name bytes are kept."""
 
     def __init__(self, frame_id: str):
@@ -134,29 +166,31 @@ class BatchWriter:
         self._buf = t.buf
         self._views = [np.frombuffer(t.buf, dtype='<f8', count=n, offset=at) for at in starts]
 
-    def encode(self, stamp_ns: int, position, velocity, effort) -> bytes:
+    def encode(self, stamp_ns: int, *, continuous, impulsive, phase) -> bytes:
         """The serialised ``JointState`` of one step (arrays in name order)."""
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         _STAMP.pack_into(self._buf, _HEAD, sec, nanosec)
-        for view, values in zip(self._views, (position, velocity, effort), strict=True):
-            view[:] = values
+        position, velocity, effort = self._views
+        position[:] = phase
+        velocity[:] = impulsive
+        effort[:] = continuous
         return bytes(self._buf)
 
 
-class BatchReader:
+class ForceBatchReader:
     """Decodes replies; each sender's name list is decoded only when it changes."""
 
     def __init__(self):
         self._names: dict[str, tuple[int, bytes, tuple[str, ...]]] = {}
 
-    def read(self, data: bytes) -> Batch:
+    def read(self, data: bytes) -> ForceBatch:
         """Decode serialised ``JointState`` bytes (any valid CDR: odd ones via rclpy)."""
         try:
             return self._read_fast(data)
         except (ValueError, struct.error, UnicodeDecodeError):
             return self._read_slow(data)
 
-    def _read_fast(self, data: bytes) -> Batch:
+    def _read_fast(self, data: bytes) -> ForceBatch:
         if data[:4] != ENCAPSULATION:
             raise ValueError('not little-endian XCDR1')
         sec, nanosec = _STAMP.unpack_from(data, _HEAD)
@@ -171,7 +205,7 @@ class BatchReader:
                 data[names_at:names_at + len(cached[1])] == cached[1]:
             names, end = cached[2], names_at + len(cached[1])
         else:
-            names = tuple(deserialize_message(data, JointState).name)
+            names = tuple(_deserialize(data, 'sensor_msgs/msg/JointState').name)
             end = _skip_strings(data, names_at)
             self._names[frame_id] = (names_at, data[names_at:end], names)
         arrays = []
@@ -183,15 +217,41 @@ class BatchReader:
                 raise ValueError('array beyond the end of the message')
             arrays.append(np.frombuffer(data, dtype='<f8', count=n, offset=data_at))
             end = data_at + 8 * n
-        return Batch(sec * 1_000_000_000 + nanosec, frame_id, names, *arrays)
+        position, velocity, effort = arrays
+        return ForceBatch(sec * 1_000_000_000 + nanosec, frame_id, names,
+                          continuous=effort, impulsive=velocity, phase=position)
 
     @staticmethod
-    def _read_slow(data: bytes) -> Batch:
-        msg = deserialize_message(data, JointState)
-        return Batch(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
-                     msg.header.frame_id, tuple(msg.name),
-                     *(np.asarray(a, dtype=float) for a in (msg.position, msg.velocity,
-                                                             msg.effort)))
+    def _read_slow(data: bytes) -> ForceBatch:
+        return batch_from_message(_deserialize(data, 'sensor_msgs/msg/JointState'))
+
+
+def batch_from_message(msg) -> ForceBatch:
+    """A decoded ``JointState`` (rclpy's, or any reader's with the same fields) as a batch."""
+    return ForceBatch(stamp_to_ns(msg.header.stamp), msg.header.frame_id, tuple(msg.name),
+                      continuous=np.asarray(msg.effort, dtype=float),
+                      impulsive=np.asarray(msg.velocity, dtype=float),
+                      phase=np.asarray(msg.position, dtype=float))
+
+
+# -- the per-walker foot force -----------------------------------------------
+
+def foot_force(msg, walker: str, stamp_ns: int, *, continuous: float, impulsive: float):
+    """Fill a ``geometry_msgs/WrenchStamped`` ``msg`` with one walker's answer; returns it."""
+    msg.header.frame_id = walker
+    ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.wrench.force.y = float(continuous)
+    msg.wrench.torque.y = float(impulsive)
+    return msg
+
+
+def read_foot_force(msg) -> tuple[str, int, float, float]:
+    """``(walker, stamp_ns, continuous, impulsive)`` of a ``WrenchStamped`` answer.
+
+    ``walker`` is the node name without namespace (``/crowd/ped_0042`` -> ``ped_0042``).
+    """
+    return (msg.header.frame_id.rsplit('/', 1)[-1], stamp_to_ns(msg.header.stamp),
+            msg.wrench.force.y, msg.wrench.torque.y)
 
 
 # -- the deck state --------------------------------------------------------
@@ -199,7 +259,7 @@ class BatchReader:
 class DeckWriter:
     """Serialises the bridge's deck state: one joint, one trajectory point."""
 
-    def __init__(self, frame_id: str, joint: str):
+    def __init__(self, frame_id: str = DECK_FRAME, joint: str = DECK_JOINT):
         t = _Template()
         t.u32(0)                                   # header.stamp.sec
         t.u32(0)                                   # header.stamp.nanosec
@@ -258,7 +318,7 @@ def read_deck(data: bytes) -> tuple[int, float, float, float] | None:
         if offset > len(data):
             raise ValueError('array beyond the end of the message')
     except (ValueError, struct.error):
-        msg = deserialize_message(data, JointTrajectory)
+        msg = _deserialize(data, 'trajectory_msgs/msg/JointTrajectory')
         if not msg.points:
             return None
         p = msg.points[0]

@@ -1,10 +1,10 @@
-"""Benchmark: the gait optimiser's build, cold and warm solve times, and figure sweeps.
+"""Benchmark: the gait optimizer's build, cold and warm solve times, and figure sweeps.
 
 Prints its figures and writes its section of bench/RESULTS.md.  Targets on
 2 cores: warm bridge solve <= 50 ms median, cold <= 0.5 s, fig 3a/b sweep
 <= 2 min.
 
-    python bench/optimiser.py [--figures 2a,3ab,3cd]
+    python bench/optimizer.py [--figures 2a,3ab,3cd]
 """
 
 import argparse
@@ -76,7 +76,7 @@ def main():
                            sum(r['success'] for r in out)))
             print(sweeps[-1], flush=True)
     lines = [
-        '## Gait optimiser (`bench/optimiser.py`)', '',
+        '## Gait optimizer (`bench/optimizer.py`)', '',
         f'{datetime.date.today().isoformat()}, {platform.node()}, {os.cpu_count()} cores, '
         f'Python {platform.python_version()}; IP gait, 30 RK4 intervals per step, IPOPT '
         'tol 1e-10. Cold: one solve from a perturbed planar seed. Warm: re-solve after a 1 % '
@@ -93,7 +93,7 @@ def main():
         lines += [f'| {f} | {s:.1f} | {n} | {ok} |' for f, s, n, ok in sweeps]
     text = '\n'.join(lines)
     print(text)
-    write_section('optimiser', text)
+    write_section('optimizer', text)
 
 
 if __name__ == '__main__':

@@ -1,7 +1,8 @@
-"""The co-simulation's wire contract: topics, types, QoS and message layout.
+"""Topics, node names, events and simulation time: the contract in plain Python.
 
-Every node imports its topic names and QoS from here, and ``msgs_doc/`` has
-one page per entry of :data:`TOPICS` (a test checks the two agree).
+Every node takes its topic names from :data:`TOPICS`, and ``msgs_doc/`` has one
+page per entry (a test checks the two agree).  The QoS profiles that go with
+the ``qos`` names here are rclpy objects, in :mod:`.qos`.
 
 All topics are SI and REP 103 (x forward, y left, z up).  The deck's lateral
 degree of freedom is ``y``; a positive foot force pushes the deck to the left.
@@ -11,26 +12,20 @@ Time on every topic is simulation time, as integer nanoseconds in
 
 from __future__ import annotations
 
+import importlib
+import math
 from dataclasses import dataclass
 
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
 DECK_JOINT = 'deck_lateral'
+DECK_FRAME = 'world'
 CROWD_NAMESPACE = 'crowd'
 BRIDGE_NODE_NAME = 'bridge'
+RECORDER_NODE_NAME = 'crowd_recorder'
 
 # Depth that holds every message of many steps: N writers answering at the
 # same instant into one reader lose samples with a short history, even
-# RELIABLE (see shared ros2_notes.md, "Queue depth").
+# RELIABLE (docs/ros2_notes.md, "Queue depth").
 STREAM_DEPTH = 5000
-
-STREAM_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-CLOCK_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST, depth=1,
-    reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 
 
 @dataclass(frozen=True)
@@ -39,14 +34,10 @@ class Topic:
 
     name: str
     type: str          # ROS interface name, e.g. 'sensor_msgs/msg/JointState'
-    qos: str           # 'stream' or 'clock'
+    qos: str           # 'stream' or 'clock' (profiles in crowdbridge_protocol.qos)
     publisher: str
     subscribers: str
     recorded: bool
-
-    @property
-    def qos_profile(self) -> QoSProfile:
-        return STREAM_QOS if self.qos == 'stream' else CLOCK_QOS
 
 
 CLOCK = Topic('/clock', 'rosgraph_msgs/msg/Clock', 'clock',
@@ -72,16 +63,6 @@ EVENT_LOST = 'lost'
 EVENT_FINISHED = 'finished'
 
 
-# Nodes of the co-simulation are lean (shared/docs/ros2_notes.md): no parameter
-# services, no rosout, no type-description service.  Parameters still come
-# from --params-file and -p; they are fixed for a run.
-LEAN_NODE = {
-    'start_parameter_services': False,
-    'enable_rosout': False,
-    'parameter_overrides': [Parameter('start_type_description_service', value=False)],
-}
-
-
 def walker_name(index: int) -> str:
     """Node name of walker ``index`` (``ped_0000``), inside ``/crowd``."""
     return f'ped_{index:04d}'
@@ -90,6 +71,26 @@ def walker_name(index: int) -> str:
 def host_name(index: int) -> str:
     """Node name of walker host ``index`` (``host_000``), inside ``/crowd``."""
     return f'host_{index:03d}'
+
+
+# -- simulation time ---------------------------------------------------------
+#: ``leave_time`` (s) of a walker that stays to the end, in parameter files:
+#: ROS parameters have no infinity that every parser reads.
+STAYS = -1.0
+#: a time (ns) later than any run: when a walker that stays leaves
+NEVER_NS = 2 ** 62
+
+
+def to_ns(seconds: float) -> int:
+    """Simulation time in s to integer ns, rounded: every node rounds the same way."""
+    return round(seconds * 1e9)
+
+
+def leave_ns(leave_time: float) -> int:
+    """A ``leave_time`` (s; :data:`STAYS` or inf: stays) as ns."""
+    if leave_time == STAYS or math.isinf(leave_time):
+        return NEVER_NS
+    return to_ns(leave_time)
 
 
 def stamp_to_ns(stamp) -> int:
@@ -103,7 +104,6 @@ def ns_to_stamp(ns: int, stamp) -> None:
 
 
 def message_class(type_name: str):
-    """Import the rclpy message class for 'pkg/msg/Name'."""
-    import importlib
+    """The rclpy message class of 'pkg/msg/Name' (imports the message package)."""
     pkg, _, cls = type_name.split('/')
     return getattr(importlib.import_module(f'{pkg}.msg'), cls)

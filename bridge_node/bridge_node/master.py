@@ -1,0 +1,139 @@
+"""The deck master: the bridge's side of one coupling step, without ROS.
+
+The lockstep sequence exists here once.  The ``/bridge`` node only moves
+bytes between DDS and a :class:`DeckMaster`; the in-process reference loop
+(``crowdbridge_bringup.reference``) wires the same object to
+:class:`pedestrian_node.crowd_host.CrowdHost` objects directly, so "the
+reference loop equals the ROS run" is a property of one implementation.
+
+Step ``k`` of a :class:`DeckMaster`:
+
+1. :meth:`begin_step` -- the roster decides who is on the deck at ``t_k``
+   (joins and leaves become events) and the deck state at ``t_k`` is what
+   the walkers are sent;
+2. :meth:`answer` -- replies arrive, in any order and batching;
+3. :meth:`complete_step` -- once every active walker has answered, the deck
+   is advanced exactly under the summed force (roster order), and the next
+   step begins, unless the run is over.
+
+:meth:`declare_lost` drops walkers that stopped answering (the node decides
+when, on wall-clock time; the core has no clock).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from crowdbridge_protocol import topics
+from crowdbridge_protocol.deck_motion import DeckSample
+
+from .deck import DeckIntegrator, DeckParameters
+from .lockstep import Roster
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened to a walker or the run, for ``/crowd/events``."""
+
+    who: str             # '/bridge' or '/crowd/<walker>'
+    kind: str            # topics.EVENT_*
+    values: dict = field(default_factory=dict)
+
+
+class DeckMaster:
+    """Roster, exact deck integrator and the step sequence of one run."""
+
+    def __init__(self, deck: DeckParameters, coupling_step_ns: int, steps: int, roster: Roster,
+                 initial_displacement: float = 0.0, initial_velocity: float = 0.0):
+        if coupling_step_ns <= 0:
+            raise ValueError(f'coupling step must be > 0 ns, got {coupling_step_ns!r}')
+        self.deck = deck
+        self.h_ns = int(coupling_step_ns)
+        self.h = self.h_ns * 1e-9
+        self.integrator = DeckIntegrator(deck, self.h)
+        self.roster = roster
+        self.steps = max(1, int(steps))
+        self.step = 0
+        self.y = float(initial_displacement)
+        self.v = float(initial_velocity)
+        self.a = self.integrator.acceleration(self.y, self.v, 0.0)
+        self.peak = abs(self.y)
+        self.done = False
+        self.stop_requested = False
+
+    @property
+    def t_ns(self) -> int:
+        return self.step * self.h_ns
+
+    @property
+    def complete(self) -> bool:
+        """Every active walker has answered the current step."""
+        return self.roster.complete
+
+    def started_event(self) -> Event:
+        return Event('/bridge', topics.EVENT_STARTED, {
+            'walkers': str(len(self.roster)), 'coupling_step_s': repr(self.h),
+            'duration_s': repr(self.steps * self.h),
+            'deck_natural_frequency_rad_s': repr(self.deck.natural_frequency)})
+
+    def begin_step(self) -> tuple[DeckSample, list[Event]]:
+        """Start the current step: who is on the deck, and the state they are sent."""
+        outcome = self.roster.begin_step(self.step, self.t_ns)
+        events = [Event(f'/crowd/{n}', topics.EVENT_JOINED) for n in outcome.joined]
+        events += [Event(f'/crowd/{n}', topics.EVENT_LEFT) for n in outcome.left]
+        return DeckSample(self.t_ns, self.y, self.v, self.a), events
+
+    def answer(self, slots, t_ns: int, continuous, impulsive) -> bool:
+        """Replies of the walkers in roster ``slots`` for ``t_ns``; True once the step is complete.
+
+        Replies for another step, from walkers not on the deck, lost, or
+        answering twice are ignored (see :meth:`Roster.answer`).
+        """
+        self.roster.answer(slots, t_ns, continuous, impulsive)
+        return self.roster.complete
+
+    def complete_step(self) -> None:
+        """Advance the deck exactly under the step's summed force; then the next step."""
+        continuous, total = self.roster.forces()
+        self.y, self.v = self.integrator.advance(self.y, self.v, total)
+        # The acceleration sent for t_{k+1} uses the continuous force only:
+        # an impulse is a spike in the interval, not a force at t_{k+1}.
+        self.a = self.integrator.acceleration(self.y, self.v, continuous)
+        self.peak = max(self.peak, abs(self.y))
+        self.step += 1
+        if self.step >= self.steps or self.stop_requested:
+            self.done = True
+
+    def declare_lost(self, timeout_s: float) -> list[Event]:
+        """Drop every active walker that has not answered the current step."""
+        missing = self.roster.missing()
+        self.roster.declare_lost(missing)
+        return [Event(f'/crowd/{n}', topics.EVENT_LOST, {'timeout_s': repr(timeout_s)})
+                for n in missing]
+
+    def finished_event(self) -> Event:
+        lost = self.roster.lost_names
+        return Event('/bridge', topics.EVENT_FINISHED, {
+            'steps': str(self.step), 'walkers_lost': str(len(lost)),
+            'stopped_early': str(self.step < self.steps)})
+
+    def summary(self) -> dict:
+        """The physics of the run so far (the node adds its wall-clock figures)."""
+        return {
+            'steps': self.step,
+            'steps_planned': self.steps,
+            'simulated_seconds': self.step * self.h,
+            'stopped_early': self.step < self.steps,
+            'walkers': len(self.roster),
+            'walkers_lost': self.roster.lost_names,
+            'deck_peak_m': self.peak,
+            'final_deck': {'position_m': self.y, 'velocity_m_s': self.v},
+            'deck_natural_frequency_hz': self.deck.natural_frequency / (2 * math.pi),
+        }
+
+
+def roster_from(names, join_times, leave_times) -> Roster:
+    """A roster from parameter-file values (s; leave ``topics.STAYS`` or inf: stays)."""
+    return Roster(names, [topics.to_ns(t) for t in join_times],
+                  [topics.leave_ns(t) for t in leave_times])

@@ -1,0 +1,82 @@
+"""The crowd host: a host process's side of one coupling step, without ROS.
+
+A :class:`CrowdHost` holds the walkers of one host process as one
+:class:`~.models.CrowdModel` and, for each deck state, decides who is on the
+deck, advances the model and returns the reply.  The ``pedestrian_node``
+host node only moves bytes between DDS and this object; the in-process
+reference loop calls it directly (see ``bridge_node.master``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from crowdbridge_protocol import topics
+from crowdbridge_protocol.deck_motion import DeckSample
+
+from .models import CrowdModel
+
+
+@dataclass(frozen=True)
+class HostReply:
+    """The answer of one host for one step: the walkers on the deck and their forces.
+
+    ``names`` is the same list object as long as nobody joins or leaves
+    (``names_changed`` says when it is new); the arrays are parallel to it.
+    """
+
+    t_ns: int
+    names: list[str]
+    names_changed: bool
+    continuous: np.ndarray    # N
+    impulsive: np.ndarray     # N (impulses / h)
+    phase: np.ndarray         # rad
+
+
+class CrowdHost:
+    """The walkers of one host: deck sample in, reply out."""
+
+    def __init__(self, names, model: CrowdModel, join_times, leave_times,
+                 coupling_step_ns: int):
+        if len(names) != model.count:
+            raise ValueError(f'{len(names)} walker names for a model of {model.count}')
+        self.names = list(names)
+        self.model = model
+        self.join_ns = np.array([topics.to_ns(t) for t in join_times], dtype=np.int64)
+        self.leave_ns = np.array([topics.leave_ns(t) for t in leave_times], dtype=np.int64)
+        self.h_ns = int(coupling_step_ns)
+        self.h = self.h_ns * 1e-9
+        self.last_t_ns = -1
+        self.irregular_steps = 0      # deck states not one coupling step after the last
+        self._active = None
+        self._index = slice(None)
+        self._names: list[str] = []
+
+    def step(self, deck: DeckSample) -> HostReply | None:
+        """Advance every walker on the deck over ``[t_k, t_k + h)``.
+
+        None for a deck state already answered (a duplicate or an old one) and
+        for a step with none of this host's walkers on the deck.
+        """
+        t_ns = deck.t_ns
+        if t_ns <= self.last_t_ns:
+            return None
+        if self.last_t_ns >= 0 and t_ns - self.last_t_ns != self.h_ns:
+            self.irregular_steps += 1
+        self.last_t_ns = t_ns
+        active = (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
+        reply = self.model.step(deck, self.h, active)
+        if not active.any():
+            return None
+        changed = self._active is None or not np.array_equal(active, self._active)
+        if changed:
+            # someone joined or left: a new name list (everyone: no index copies)
+            self._active = active
+            everyone = bool(active.all())
+            self._index = slice(None) if everyone else np.flatnonzero(active)
+            self._names = self.names if everyone else [self.names[i] for i in self._index]
+        i = self._index
+        return HostReply(t_ns, self._names, changed, reply.continuous[i], reply.impulsive[i],
+                         reply.phase[i])
