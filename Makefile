@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 DEMO   ?= runs/demo
 
-.PHONY: install demo test lint bench onset-figure clean
+.PHONY: install demo test test-fast lint bench onset-figure clean
 
 install: $(STAMP)
 
@@ -28,6 +28,10 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/pytest -q tests
+
+# the edit loop: everything but ROS runs, sweeps and full optimizations (< 1 min)
+test-fast: lint
+	$(BIN)/pytest -q -m "not slow" tests
 
 bench: $(STAMP)
 	$(BIN)/python bench/cosim_scaling.py

@@ -11,6 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
+    python_requires='>=3.11',
     zip_safe=True,
     maintainer='crowdbridge developers',
     description='Deck dynamics and the lockstep co-simulation master (/bridge).',

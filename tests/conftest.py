@@ -41,6 +41,13 @@ def processes_in_domain(domain: int) -> list[int]:
     return pids
 
 
+def pytest_collection_modifyitems(config, items):
+    """A test that starts ROS processes (it takes a ``domain``) is slow."""
+    for item in items:
+        if 'domain' in getattr(item, 'fixturenames', ()):
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.fixture
 def domain(monkeypatch):
     """A ROS domain of this test's own; every process left in it is killed afterwards."""

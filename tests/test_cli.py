@@ -92,6 +92,7 @@ def test_report_json_has_the_documented_keys(domain, tmp_path):
     assert (tmp_path / 'rep' / 'report.png').stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_optimize_json_has_the_documented_keys_and_saves_a_gait(tmp_path):
     gait = tmp_path / 'planar.json'
     r = run_crowdbridge('optimize', 'planar', '--json', '--save', gait, timeout=300)
@@ -130,6 +131,7 @@ def test_unknown_problem_name():
     assert r.returncode == 2 and "invalid choice: 'trampoline'" in r.stderr
 
 
+@pytest.mark.slow
 def test_failed_solve_exits_non_zero_and_writes_no_gait(tmp_path):
     # far too slow for a stride frequency of 2 at speed 3: no feasible IP gait
     gait = tmp_path / 'g.json'
@@ -153,6 +155,7 @@ def test_gait_file_problems_are_refused_by_the_command(tmp_path):
     assert r.returncode == 2 and 'not a gait file' in r.stderr
 
 
+@pytest.mark.slow
 def test_optimize_warm_starts_from_a_gait_file_and_honours_fixed_stride_length(tmp_path):
     gait = tmp_path / 'planar.json'
     assert run_crowdbridge('optimize', 'planar', '--save', gait, timeout=300).returncode == 0
@@ -164,6 +167,7 @@ def test_optimize_warm_starts_from_a_gait_file_and_honours_fixed_stride_length(t
     assert out['iterations'] < 100
 
 
+@pytest.mark.slow
 def test_figure_replot_recomputes_the_reported_critical_crowd_sizes(tmp_path):
     import shutil
     from pathlib import Path

@@ -25,6 +25,7 @@ def test_midpoint_refuses_requests_of_another_structure(b):
     assert midpoint(Request('bridge'), b) is None
 
 
+@pytest.mark.slow
 def test_near_start_keeps_the_planar_optimum_on_a_heavy_deck():
     """The planar gait drives no deck: it is an optimum on any bridge, found at once.
 
@@ -40,6 +41,7 @@ def test_near_start_keeps_the_planar_optimum_on_a_heavy_deck():
             planar.summary['cost_of_transport'], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_one_pedestrian_suffices_on_an_undamped_deck_along_a_sweep():
     """Fig 3b, 0x damping: the sweep finds walking in step cheaper at every N."""
     rows = figures.bridge_curves([(0.0, 1.0)], sizes=(1, 10, 100))

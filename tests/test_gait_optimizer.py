@@ -36,6 +36,7 @@ def shaky_bridge():
     return sol
 
 
+@pytest.mark.slow
 def test_planar_optimum_matches_the_paper(planar):
     sm = planar.summary
     assert planar.success
@@ -50,6 +51,7 @@ def test_planar_optimum_matches_the_paper(planar):
     assert sm['push_off_work'] == pytest.approx(-sm['heel_strike_work'], rel=1e-5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('lateral', [0.001, 0.01, 0.03])
 def test_planar_walking_is_optimal_from_3d_seeds(lateral):
     from pedestrian_node.gait.ip_problem import planar_guess
@@ -77,6 +79,7 @@ def stride_residual(sol):
     return np.abs(s_hs[:8] - np.concatenate([[start[0] + stride], start[1:8]]))
 
 
+@pytest.mark.slow
 def test_periodicity_residual(treadmill, shaky_bridge):
     # treadmill: the body's state closes; the platform's motion is prescribed (its
     # RK4 discretisation error, ~1e-7, is not a periodicity residual of the gait)
@@ -85,6 +88,7 @@ def test_periodicity_residual(treadmill, shaky_bridge):
     assert stride_residual(shaky_bridge).max() <= 1e-8
 
 
+@pytest.mark.slow
 def test_results_converge_with_the_mesh():
     coarse = optimize(Request('treadmill', speed=0.4, stride_frequency=0.5, amplitude=0.03,
                               intervals=20))
@@ -95,6 +99,7 @@ def test_results_converge_with_the_mesh():
     assert change < 1e-5, change
 
 
+@pytest.mark.slow
 def test_treadmill_oscillation_lowers_the_cost(treadmill):
     still = optimize(Request('treadmill', speed=0.4, stride_frequency=0.4, amplitude=0.0))
     assert treadmill.success and still.success
@@ -103,6 +108,7 @@ def test_treadmill_oscillation_lowers_the_cost(treadmill):
     assert treadmill.summary['step_width'] > 0.1           # paper: step width is large
 
 
+@pytest.mark.slow
 def test_treadmill_leg_work_balances_the_platform_work(treadmill):
     """Over a stride the body's energy returns: legs' net work = - platform's work on it.
 
@@ -128,6 +134,7 @@ def test_treadmill_leg_work_balances_the_platform_work(treadmill):
     assert net_leg + platform_work == pytest.approx(0.0, abs=2e-5)
 
 
+@pytest.mark.slow
 def test_bridge_net_leg_work_equals_damper_dissipation(shaky_bridge):
     """Over a periodic stride the legs replace exactly what the deck's damper dissipates.
 
@@ -144,6 +151,7 @@ def test_bridge_net_leg_work_equals_damper_dissipation(shaky_bridge):
     assert coarse['net_leg_work'] == pytest.approx(coarse['damper_dissipation'], rel=1e-3)
 
 
+@pytest.mark.slow
 def test_bridge_oscillation_beats_planar_where_the_paper_says(shaky_bridge, planar):
     assert shaky_bridge.summary['cost_of_transport'] < planar.summary['cost_of_transport']
     one = optimize(Request('bridge', pedestrians=1, damping_scale=0.0))    # 0x: even one
@@ -154,6 +162,7 @@ def test_bridge_oscillation_beats_planar_where_the_paper_says(shaky_bridge, plan
     assert few.summary['cost_of_transport'] == pytest.approx(PLANAR_COT, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_gait_file_round_trip(treadmill, tmp_path):
     path = gaitfile.save(treadmill, tmp_path / 'g.json',
                          Request('treadmill', speed=0.4, stride_frequency=0.4, amplitude=0.03))
@@ -184,6 +193,7 @@ def test_platform_constants():
     assert Platform.treadmill(2 * math.pi * 0.4).k == pytest.approx((2 * math.pi * 0.4) ** 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('kind', ['treadmill', 'bridge'])
 def test_force_parameterised_gait_rediscovers_inverted_pendulum_walking(kind, shaky_bridge):
     from pedestrian_node.gait.optimize import optimize_force_parameterised
@@ -212,6 +222,7 @@ def test_force_parameterised_gait_rediscovers_inverted_pendulum_walking(kind, sh
         assert power[n // 4: 3 * n // 4].max() < 0.2 * power.max()
 
 
+@pytest.mark.slow
 def test_shipped_gait_library_holds_optima_of_this_optimizer():
     from pedestrian_node.gait import library
     assert set(library.names()) == set(library.ENTRIES)

@@ -8,6 +8,7 @@ import math
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+import pytest
 
 from crowdbridge_bringup import analysis, reference, scenario
 from crowdbridge_bringup.cli import SCENARIOS
@@ -24,6 +25,7 @@ def steady(n):
     return float(np.mean(amp[window])), float(np.mean(order[window]))
 
 
+@pytest.mark.slow
 def test_onset_is_within_ten_percent_of_the_analytic_critical_crowd_size():
     s = scenario.load(SCENARIOS / 'onset.yaml')
     nc = analytic_critical_size(s)

@@ -215,3 +215,17 @@ def test_recorded_definitions_and_hashes_are_the_message_classes_own(domain):
             node.destroy_publisher(pub)
     finally:
         rclpy.try_shutdown()
+
+
+def test_a_run_repeats_from_its_own_directory(domain, tmp_path):
+    first = tmp_path / 'first'
+    r = run_crowdbridge('run', '--pedestrians', 5, '--per-process', 2, '--duration', 2,
+                        '--seed', 4, '--record', first, '--no-progress')
+    assert r.returncode == 0, r.stderr
+    again = tmp_path / 'again'
+    r = run_crowdbridge('run', '--scenario', first / 'scenario.yaml', '--record', again,
+                        '--no-progress')
+    assert r.returncode == 0, r.stderr
+    assert deck_payloads(again) == deck_payloads(first) and len(deck_payloads(first)) == 200
+    assert (again / 'scenario.yaml').read_text() == \
+        (first / 'scenario.yaml').read_text().replace(str(first), str(again))

@@ -7,11 +7,19 @@
   <maintainer email="dev@crowdbridge.invalid">crowdbridge developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>crowdbridge_protocol</exec_depend>
   <exec_depend>bridge_node</exec_depend>
   <exec_depend>pedestrian_node</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- recording and reading rosbag2 MCAP (pip: rosbags, mcap, mcap-ros2-support) -->
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -15,6 +15,7 @@ setup(
         ('share/' + package_name + '/scenarios', glob('crowdbridge_bringup/scenarios/*.yaml')),
     ],
     install_requires=['setuptools'],
+    python_requires='>=3.11',
     zip_safe=True,
     maintainer='crowdbridge developers',
     description='crowdbridge command, MCAP recorder, scenarios and analysis.',

@@ -8,6 +8,12 @@ All of a run's processes share one process group, ended as a whole at the
 end, on error and on Ctrl-C, so nothing outlives the run.  The recorder
 starts first and the bridge waits (on DDS matching, not the graph cache)
 until every host and the recorder are connected before step 0.
+
+The nodes' executables are found as ``ros2 run`` finds them: in the ament
+index (``<prefix>/lib/<package>/<name>`` for each package prefix on
+``AMENT_PREFIX_PATH``, where a colcon build installs them), else next to
+this Python interpreter (a pip install into a virtual environment), else on
+``PATH``.
 """
 
 from __future__ import annotations
@@ -55,10 +61,38 @@ def ros_environment(domain_id: int | None, discovery_range: str = 'localhost') -
     return env
 
 
-def _entry(name: str) -> list[str]:
-    """Command line of an entry script, next to this interpreter if installed there."""
+#: the package of each node's entry script
+ENTRY_PACKAGES = {'bridge_node': 'bridge_node', 'pedestrian_node': 'pedestrian_node',
+                  'crowd_recorder': 'crowdbridge_bringup'}
+
+
+class LaunchError(RuntimeError):
+    """A node's executable cannot be found (an incomplete install)."""
+
+
+def find_executable(name: str) -> Path:
+    """The executable of entry script ``name``: ament index, this interpreter's bin, PATH."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    tried = []
+    package = ENTRY_PACKAGES[name]
+    try:
+        exe = Path(get_package_prefix(package)) / 'lib' / package / name
+        tried.append(str(exe))
+        if os.access(exe, os.X_OK):
+            return exe
+    except (PackageNotFoundError, OSError):     # not indexed, or no AMENT_PREFIX_PATH
+        tried.append(f'package {package} in the ament index (AMENT_PREFIX_PATH)')
     exe = Path(sys.executable).with_name(name)
-    return [str(exe)] if exe.exists() else [shutil.which(name) or name]
+    tried.append(str(exe))
+    if os.access(exe, os.X_OK):
+        return exe
+    found = shutil.which(name)
+    if found:
+        return Path(found)
+    tried.append('PATH')
+    raise LaunchError(f'cannot find the node executable {name!r} (tried {"; ".join(tried)}): '
+                      'install the packages (make install), or source the colcon workspace '
+                      '(source ros_ws/install/setup.bash)')
 
 
 class Run:
@@ -96,6 +130,10 @@ class Run:
                 check_output(self.record_dir)
             except RecorderError as exc:
                 return RunResult(EXIT_BAD_INPUT, None, messages=[str(exc)])
+        try:
+            executables = {name: [str(find_executable(name))] for name in ENTRY_PACKAGES}
+        except LaunchError as exc:
+            return RunResult(EXIT_BAD_INPUT, None, messages=[str(exc)])
         params = resolve(self.scenario, self.record_dir, bridge_only=self.bridge_only)
         tmp = Path(tempfile.mkdtemp(prefix='crowdbridge-'))
         params_file = tmp / 'scenario.yaml'
@@ -113,12 +151,13 @@ class Run:
         try:
             ros = ['--ros-args', '--params-file', str(params_file)]
             if self.record_dir is not None:
-                self._spawn('crowd_recorder', _entry('crowd_recorder') + ros)
+                self._spawn('crowd_recorder', executables['crowd_recorder'] + ros)
             hosts = [k for k in params if k.startswith('/crowd/host_')]
             for key in hosts:
                 name = key.rsplit('/', 1)[-1]
-                self._spawn(name, _entry('pedestrian_node') + ros + ['-r', f'host:__node:={name}'])
-            bridge = self._spawn('bridge', _entry('bridge_node') + ros + self.bridge_args,
+                self._spawn(name, executables['pedestrian_node'] + ros
+                            + ['-r', f'host:__node:={name}'])
+            bridge = self._spawn('bridge', executables['bridge_node'] + ros + self.bridge_args,
                                  stdout=subprocess.PIPE, text=True, bufsize=1)
             interrupted = self._follow_bridge(bridge, stop)
             self._stop_the_rest()

@@ -424,8 +424,8 @@ def parse_resolved(doc: dict, source: str) -> Scenario:
             if key not in sections:
                 raise ScenarioError(f'{source}: walker {name} has no section {key}')
             values = dict(sections[key])
-            if values.get('leave_time') == topics.STAYS:
-                values['leave_time'] = math.inf
+            if values.get('leave_time') == topics.STAYS:     # stays to the end
+                del values['leave_time']
             check_all(table, values, f'walker {name}: ')
     except ValueError as exc:
         raise ScenarioError(f'{source}: {exc}' if source not in str(exc) else str(exc)) \

@@ -1,0 +1,95 @@
+"""Scenario files, the resolved parameter file of a run, and the parameter tables."""
+
+import copy
+from pathlib import Path
+
+import pytest
+
+from bridge_node.parameters import BRIDGE_PARAMETERS
+from crowdbridge_bringup import parameter_docs, scenario
+from crowdbridge_bringup.cli import SCENARIOS
+from crowdbridge_protocol.parameters import ParameterError, ParameterSpec, few
+from pedestrian_node.parameters import HOST_PARAMETERS
+
+DOCS = Path(__file__).parents[1] / 'docs'
+
+
+def test_the_resolved_file_is_a_scenario_that_resolves_to_itself(tmp_path):
+    s = scenario.load(SCENARIOS / 'crowd_builds_up.yaml').with_overrides(
+        pedestrians=12, per_process=5, duration=3.0)
+    params = scenario.resolve(s, tmp_path / 'rec')
+    path = tmp_path / 'scenario.yaml'
+    scenario.dump_params(params, path)
+    again = scenario.load(path)
+    assert again.resolved is not None and again.pedestrians == 12 and again.per_process == 5
+    assert again.duration == 3.0 and again.model == 'oscillator'
+    assert scenario.resolve(again, tmp_path / 'rec') == params
+    unrecorded = scenario.resolve(again, None)
+    assert '/crowd_recorder' not in unrecorded
+    assert unrecorded['/bridge']['ros__parameters']['expect_recorder'] is False
+    assert unrecorded['/crowd/host_000']['ros__parameters']['expected_force_subscribers'] == 1
+
+
+def test_a_resolved_file_takes_no_overrides_and_is_checked_node_by_node(tmp_path):
+    s = scenario.load(SCENARIOS / 'default.yaml').with_overrides(pedestrians=3)
+    params = scenario.resolve(s, None)
+    path = tmp_path / 'scenario.yaml'
+    scenario.dump_params(params, path)
+    with pytest.raises(scenario.ScenarioError, match='runs as it is, without --pedestrians'):
+        scenario.load(path).with_overrides(pedestrians=4)
+    bad = copy.deepcopy(params)
+    bad['/crowd/ped_0001']['ros__parameters']['mass'] = -3.0
+    scenario.dump_params(bad, path)
+    with pytest.raises(scenario.ScenarioError, match='walker ped_0001: mass must be > 0 kg'):
+        scenario.load(path)
+    bad = copy.deepcopy(params)
+    del bad['/crowd/ped_0002']
+    scenario.dump_params(bad, path)
+    with pytest.raises(scenario.ScenarioError, match='walker ped_0002 has no section'):
+        scenario.load(path)
+
+
+def test_error_messages_name_a_few_sections_not_hundreds(tmp_path):
+    doc = {f'/crowd_{i}': {'ros__parameters': {}} for i in range(300)}
+    with pytest.raises(scenario.ScenarioError) as err:
+        scenario.parse(doc, 'big.yaml')
+    assert '(295 more)' in str(err.value) and len(str(err.value)) < 200
+    assert few(['a', 'b']) == "['a', 'b']"
+
+
+def test_validation_does_not_change_the_scenario_it_is_given():
+    walkers = {'mass': 75, 'initial_phase': {'distribution': 'uniform', 'low': 0, 'high': 1}}
+    s = scenario.Scenario(walkers=walkers)
+    checked = scenario.validate(s)
+    assert walkers == {'mass': 75, 'initial_phase': {'distribution': 'uniform', 'low': 0,
+                                                      'high': 1}}
+    assert checked.walkers['mass'] == 75.0 and isinstance(checked.walkers['mass'], float)
+
+
+def test_scenario_and_node_share_one_rule_per_parameter():
+    # the scenario refuses exactly what the node refuses: the same spec object decides
+    spec = BRIDGE_PARAMETERS['coupling_step']
+    with pytest.raises(ParameterError):
+        spec.check(spec.minimum / 2)
+    with pytest.raises(scenario.ScenarioError, match='coupling_step must be >= 1e-06 s'):
+        scenario.Scenario(coupling_step=spec.minimum / 2).with_overrides()
+    assert HOST_PARAMETERS['coupling_step'].minimum == spec.minimum
+    assert set(scenario.BRIDGE_KEYS) == {k for k, v in BRIDGE_PARAMETERS.items() if v.scenario}
+
+
+def test_parameter_specs_check_kind_and_range():
+    spec = ParameterSpec('width', 'm', 1.0, 0.0, False, maximum=2.0)
+    assert spec.check(1) == 1.0 and spec.range_text() == '> 0, <= 2'
+    for bad, message in ((0.0, 'must be > 0, <= 2 m'), (2.5, 'must be > 0, <= 2 m'),
+                         ('x', 'must be a number'), (float('nan'), 'must be finite'),
+                         (None, 'is not set')):
+        with pytest.raises(ParameterError, match=message):
+            spec.check(bad)
+    count = ParameterSpec('count', '1', 1, 0.0, kind=int)
+    with pytest.raises(ParameterError, match='whole number'):
+        count.check(1.5)
+
+
+def test_the_parameter_page_is_current():
+    assert (DOCS / 'parameters.md').read_text() == parameter_docs.render(), \
+        'regenerate: python -m crowdbridge_bringup.parameter_docs docs/parameters.md'
