@@ -55,7 +55,7 @@ def main():
         cold = prob.solve(p, planar_guess(speed=max(req.speed or 0.35, 0.35), lateral=0.03))
         best = optimize(req)
         if req.kind == 'bridge' and req.damping_scale < 1:   # follow the oscillating branch
-            best = figures._oscillating_seed(req.pedestrians, req.damping_scale, 1.0)
+            best = figures.oscillating_seed(req.pedestrians, req.damping_scale, 1.0)
         warm_req = perturbed(req)
         pw = warm_req.parameters_for(prob)
         warm = [prob.solve(pw, best.w, best.lam_x, best.lam_g) for _ in range(15)]

@@ -54,3 +54,18 @@ def test_every_topic_has_a_page_that_matches_the_code(topic):
 def test_no_page_for_a_topic_the_code_does_not_have():
     documented = {p.name for p in DOCS.glob('*.md')} - {'README.md'}
     assert documented == {page(t).name for t in protocol.TOPICS}
+
+
+def test_the_named_fields_table_is_the_codecs():
+    from crowdbridge_protocol.codec import BATCH_FIELDS, FOOT_FORCE_FIELDS
+    text = (DOCS / 'README.md').read_text()
+    for name, field in BATCH_FIELDS.items():
+        single = FOOT_FORCE_FIELDS.get(name)
+        row = next(line for line in text.splitlines() if line.startswith(f'| `{name}` |'))
+        assert f'`{field}[i]`' in row
+        assert (f'`{single}`' in row) if single else row.rstrip().endswith('| - |')
+        for path in (field, single):
+            if path:
+                cls = protocol.message_class('sensor_msgs/msg/JointState' if path == field
+                                             else 'geometry_msgs/msg/WrenchStamped')
+                assert field_exists(cls, path)

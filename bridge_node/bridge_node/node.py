@@ -17,7 +17,6 @@ did not complete.
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 
@@ -35,7 +34,7 @@ from crowdbridge_protocol.codec import DeckWriter, ForceBatchReader, read_foot_f
 from crowdbridge_protocol.deck_motion import DeckSample
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
-from crowdbridge_protocol.spinning import SubscriptionSpinner
+from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
 
 from .deck import DeckParameters
 from .master import DeckMaster, Event, roster_from
@@ -51,7 +50,7 @@ _LEVEL = {topics.EVENT_LOST: DiagnosticStatus.ERROR}
 class BridgeNode(Node):
     """DDS in and out of a :class:`DeckMaster`."""
 
-    def __init__(self):
+    def __init__(self, stop: StopRequest | None = None):
         # Lean: no parameter services, rosout or type-description service.  rclpy's
         # executor rebuilds its wait set over every entity on each spin, and those
         # services tripled the cost of a coupling step (bench/RESULTS.md).
@@ -89,7 +88,7 @@ class BridgeNode(Node):
             WrenchStamped, topics.FOOT_FORCE.name, self._on_single,
             qos.profile(topics.FOOT_FORCE))
 
-        self.stop_requested = False
+        self.stop = stop if stop is not None else StopRequest()
         self.step_wall_start = time.monotonic()
         self.stepping_wall_start = None
         self.discovery_seconds = 0.0
@@ -101,6 +100,10 @@ class BridgeNode(Node):
     @property
     def done(self) -> bool:
         return self.master.done
+
+    @property
+    def stop_requested(self) -> bool:
+        return self.stop.requested
 
     # -- discovery ----------------------------------------------------------
     def discovery_complete(self) -> bool:
@@ -224,18 +227,13 @@ class BridgeNode(Node):
 def main(argv=None):
     """Entry script ``bridge_node``."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopRequest()
     try:
-        node = BridgeNode()
+        node = BridgeNode(stop)
     except ParameterError as exc:
         print(f'bridge_node: error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
-
-    def request_stop(signum, frame):
-        node.stop_requested = True
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
 
     executor = SubscriptionSpinner(node.context, [node.batch_sub, node.single_sub])
     rc = EXIT_OK

@@ -1,4 +1,7 @@
-"""Waiting on a few subscriptions without rclpy's executor.
+"""The nodes' main loops: waiting on subscriptions, stopping on a signal.
+
+Waiting on a few subscriptions without rclpy's executor, and stopping
+cleanly on SIGINT or SIGTERM.
 
 rclpy's ``SingleThreadedExecutor.spin_once`` rebuilds its wait set in
 Python over every entity of every node on each call: ~0.5 ms here, more
@@ -10,6 +13,8 @@ single-threaded executor.
 """
 
 from __future__ import annotations
+
+import signal
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
@@ -41,3 +46,18 @@ class SubscriptionSpinner:
                 sub.callback(taken[0])
                 handled += 1
         return handled
+
+
+class StopRequest:
+    """Set by SIGINT or SIGTERM, so that a node's loop ends cleanly (and finalises)."""
+
+    def __init__(self):
+        self.requested = False
+        signal.signal(signal.SIGINT, self._request)
+        signal.signal(signal.SIGTERM, self._request)
+
+    def _request(self, signum, frame):
+        self.requested = True
+
+    def __bool__(self) -> bool:
+        return self.requested

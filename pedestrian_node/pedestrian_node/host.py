@@ -19,7 +19,6 @@ walker parameter is wrong; 3 the bridge never subscribed.
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 
@@ -36,7 +35,7 @@ from crowdbridge_protocol.codec import ForceBatchWriter, read_deck
 from crowdbridge_protocol.deck_motion import DeckSample
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
-from crowdbridge_protocol.spinning import SubscriptionSpinner
+from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
 
 from .crowd_host import CrowdHost
 from .models import model_class
@@ -127,13 +126,7 @@ class HostNode(Node):
 def main(argv=None):
     """Entry script ``pedestrian_node``: one host process."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {'requested': False}
-
-    def request_stop(signum, frame):
-        stop['requested'] = True
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
+    stop = StopRequest()
     try:
         host = HostNode()
     except ParameterError as exc:
@@ -142,13 +135,13 @@ def main(argv=None):
         return EXIT_BAD_PARAMETER
     executor = SubscriptionSpinner(host.context, [host.deck_sub, host.events_sub])
     rc = EXIT_OK
-    if not host.wait_for_subscribers(lambda: stop['requested']):
-        if not stop['requested']:
+    if not host.wait_for_subscribers(lambda: stop.requested):
+        if not stop.requested:
             print(f'pedestrian_node: error: the bridge never subscribed to our foot forces '
                   f'within {host.discovery_timeout:g} s', file=sys.stderr)
             rc = EXIT_DISCOVERY
     else:
-        while not (host.finished or stop['requested']):
+        while not (host.finished or stop.requested):
             executor.spin_once(timeout_sec=0.1)
     for w in host.walker_nodes:
         w.destroy_node()

@@ -1,7 +1,7 @@
 """Energy-optimal gaits of a 3D inverted-pendulum biped on moving ground.
 
 Joshi & Srinivasan, "Walking on a moving surface" (Proc. R. Soc. A), as
-restated in ``shared/docs/model.md``.  Pure numpy/CasADi, no ROS:
+restated in ``docs/model.md``.  Pure numpy/CasADi, no ROS:
 
 - :mod:`.units` -- non-dimensionalisation to and from SI;
 - :mod:`.biped` -- stance dynamics with a moving foot, heel-strike and

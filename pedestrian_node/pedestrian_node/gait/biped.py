@@ -1,6 +1,6 @@
 """The 3D inverted-pendulum biped on a lateral platform (non-dimensional).
 
-State of one stance phase (``STATE``)::
+State of one stance phase (:data:`STATE`; indices :data:`X` ... :data:`D`)::
 
     x, y, z, vx, vy, vz   body position and velocity (x forward, y up, z lateral)
     zp, zpd               platform lateral displacement and velocity
@@ -9,14 +9,16 @@ State of one stance phase (``STATE``)::
 
 The stance foot is fixed to the platform at ``(xf, 0, zf + zp)``.  With the
 leg length held at 1 (IP stance) the leg force follows from the constraint
-(``shared/docs/model.md`` section 4); on a bridge the deck acceleration depends on
-that force, so the two are solved together:
+(``docs/model.md``, "Inverted-pendulum stance"); on a bridge the deck
+acceleration depends on that force, so the two are solved together:
 
     F  = (y - |v_rel|^2 + r_z (-b zpd - k zp)) / (1 + mu r_z^2)
     zp'' = -b zpd - k zp - mu F r_z
 
-Everything is a CasADi expression, so the same functions run numerically (a
-test, an agent) and symbolically (the optimizer).
+The platform is ``(k, b, mu)`` (:data:`PLATFORM`): stiffness and damping per
+unit platform mass and the inverse platform mass per pedestrian (see
+:class:`.units.Platform`).  Everything is a CasADi expression, so the same
+functions run numerically (a test, a walker) and symbolically (the optimizer).
 """
 
 from __future__ import annotations
@@ -25,34 +27,60 @@ import casadi as ca
 
 STATE = ('x', 'y', 'z', 'vx', 'vy', 'vz', 'zp', 'zpd', 'J', 'D')
 NX = len(STATE)
+X, Y, Z, VX, VY, VZ, ZP, ZPD, J, D = range(NX)
+#: the state a step starts from (the integrals J and D start at 0)
+STEP_START = STATE[:J]
+PLATFORM = ('k', 'b', 'mu')
 
 
-def _leg(s, foot):
-    """Leg vector from the foot to the body, and body velocity relative to the foot."""
-    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
-    v_rel = ca.vertcat(s[3], s[4], s[5] - s[7])
+def platform_constants(platform):
+    """``(k, b, mu)`` of a platform vector."""
+    return platform[0], platform[1], platform[2]
+
+
+def leg(s, foot):
+    """Leg vector from the stance foot to the body, and the body's velocity relative to it.
+
+    ``foot = (xf, zf)`` in the platform frame; the foot moves with the platform.
+    """
+    r = ca.vertcat(s[X] - foot[0], s[Y], s[Z] - foot[1] - s[ZP])
+    v_rel = ca.vertcat(s[VX], s[VY], s[VZ] - s[ZPD])
     return r, v_rel
+
+
+def rk4(rhs, s, dt):
+    """One classical Runge-Kutta step of ``s' = rhs(tau, s)``.
+
+    ``tau`` is the fraction of the step (0, 1/2, 1) at each stage, for a
+    right-hand side that changes within the step (a leg force that is linear
+    in time); an autonomous one ignores it.
+    """
+    k1 = rhs(0.0, s)
+    k2 = rhs(0.5, s + dt / 2 * k1)
+    k3 = rhs(0.5, s + dt / 2 * k2)
+    k4 = rhs(1.0, s + dt * k3)
+    return s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def leg_force(s, foot, platform):
     """IP leg force (leg length 1) and the platform acceleration, both at state ``s``."""
-    k, b, mu = platform[0], platform[1], platform[2]
-    r, v_rel = _leg(s, foot)
-    free = -b * s[7] - k * s[6]
-    force = (s[1] - ca.dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
+    k, b, mu = platform_constants(platform)
+    r, v_rel = leg(s, foot)
+    free = -b * s[ZPD] - k * s[ZP]
+    force = (s[Y] - ca.dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
     return force, free - mu * force * r[2]
 
 
 def stance_rhs(s, foot, platform):
-    """Time derivative of the stance state."""
+    """Time derivative of the IP stance state."""
     force, zpdd = leg_force(s, foot, platform)
-    r, _ = _leg(s, foot)
+    r, _ = leg(s, foot)
     acc = force * r / ca.norm_2(r) - ca.vertcat(0, 1, 0)
-    return ca.vertcat(s[3], s[4], s[5], acc, s[7], zpdd, force, s[7] ** 2)
+    return ca.vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
 
 
 def leg_length_rate(s, foot):
-    r, v_rel = _leg(s, foot)
+    r, v_rel = leg(s, foot)
     return ca.dot(v_rel, r) / ca.norm_2(r)
 
 
@@ -63,42 +91,39 @@ def impulse(s, foot, platform, magnitude):
     own, ``I (ldot_minus + ldot_plus) / 2`` (equal to the change of kinetic
     energy of body plus platform).
     """
-    mu = platform[2]
-    r, _ = _leg(s, foot)
+    _, _, mu = platform_constants(platform)
+    r, _ = leg(s, foot)
     e = r / ca.norm_2(r)
     before = leg_length_rate(s, foot)
-    after_s = ca.vertcat(s[0:3], s[3:6] + magnitude * e, s[6], s[7] - mu * magnitude * e[2],
-                         s[8:])
+    after_s = ca.vertcat(s[X:VX], s[VX:ZP] + magnitude * e, s[ZP],
+                         s[ZPD] - mu * magnitude * e[2], s[J:])
     after = leg_length_rate(after_s, foot)
     return after_s, magnitude * (before + after) / 2
 
 
 def heel_strike_impulse(s, foot, platform):
     """Plastic heel-strike: the impulse that makes the new leg's length rate zero."""
-    mu = platform[2]
-    r, _ = _leg(s, foot)
+    _, _, mu = platform_constants(platform)
+    r, _ = leg(s, foot)
     e_z = r[2] / ca.norm_2(r)
     return -leg_length_rate(s, foot) / (1 + mu * e_z ** 2)
 
 
-def rk4_step(s, foot, platform, dt):
-    k1 = stance_rhs(s, foot, platform)
-    k2 = stance_rhs(s + dt / 2 * k1, foot, platform)
-    k3 = stance_rhs(s + dt / 2 * k2, foot, platform)
-    k4 = stance_rhs(s + dt * k3, foot, platform)
-    return s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+def stance_step(s, foot, platform, dt):
+    """One RK4 step of IP stance."""
+    return rk4(lambda tau, x: stance_rhs(x, foot, platform), s, dt)
 
 
 def _functions():
     s = ca.SX.sym('s', NX)
-    foot = ca.SX.sym('foot', 2)          # xf, zf (platform frame)
-    plat = ca.SX.sym('platform', 3)      # k, b, mu
+    foot = ca.SX.sym('foot', 2)                  # xf, zf (platform frame)
+    plat = ca.SX.sym('platform', len(PLATFORM))  # k, b, mu
     dt = ca.SX.sym('dt')
     mag = ca.SX.sym('I')
     force, zpdd = leg_force(s, foot, plat)
     after, work = impulse(s, foot, plat, mag)
     return {
-        'rk4': ca.Function('rk4', [s, foot, plat, dt], [rk4_step(s, foot, plat, dt)]),
+        'rk4': ca.Function('rk4', [s, foot, plat, dt], [stance_step(s, foot, plat, dt)]),
         'force': ca.Function('force', [s, foot, plat], [force, zpdd]),
         'impulse': ca.Function('impulse', [s, foot, plat, mag], [after, work]),
         'heel_strike': ca.Function('heel_strike', [s, foot, plat],
@@ -108,4 +133,5 @@ def _functions():
     }
 
 
+#: the model as numeric CasADi functions: ``F['rk4'](s, foot, platform, dt)`` ...
 F = _functions()

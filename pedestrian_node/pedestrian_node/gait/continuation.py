@@ -17,7 +17,7 @@ from .ip_problem import Solution
 from .optimize import Request, optimize, problem, solve_from
 
 
-def _pass(requests, start, splits: int = 2):
+def follow_sweep(requests, start, splits: int = 2):
     """Follow ``requests`` in order from ``start`` (a Solution or a decision vector).
 
     Each point starts from its neighbour's decision vector (primal only); a
@@ -97,9 +97,9 @@ def sweep(requests: list[Request], forward_start: np.ndarray | None = None,
     jobs = [(requests, forward_start), (requests[::-1], backward_start)]
     if parallel:
         with ProcessPoolExecutor(max_workers=2) as pool:
-            fwd, bwd = pool.map(_pass, *zip(*jobs, strict=True))
+            fwd, bwd = pool.map(follow_sweep, *zip(*jobs, strict=True))
     else:
-        fwd, bwd = (_pass(*j) for j in jobs)
+        fwd, bwd = (follow_sweep(*j) for j in jobs)
     bwd = bwd[::-1]
     best = [pick(a, b) for a, b in zip(fwd, bwd, strict=True)]
     return best, fwd, bwd

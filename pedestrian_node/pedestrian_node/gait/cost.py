@@ -1,4 +1,4 @@
-"""The metabolic cost of one stride (``shared/docs/model.md`` section 6), non-dimensional.
+"""The metabolic cost of one stride (``docs/model.md`` section 7), non-dimensional.
 
 Cost of transport = (resting + stance work + stance force + swing) / stride
 length, per unit ``m g`` per unit distance.
@@ -30,7 +30,7 @@ def swing(stride_length, step_time):
     """One step's swing: accelerate the foot over one stride length in one step, and stop it.
 
     **[choice]** ``(1/2) m_foot v^2 (1/0.25 + 1/1.2)`` with ``v`` = stride length /
-    step time (model.md section 6 explains why this reading).
+    step time (docs/model.md section 7 explains why this reading).
     """
     v = stride_length / step_time
     return 0.5 * FOOT_MASS * v ** 2 * (1 / POSITIVE_EFFICIENCY + 1 / NEGATIVE_EFFICIENCY)

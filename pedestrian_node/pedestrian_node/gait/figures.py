@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .continuation import _pass, pick
+from .continuation import follow_sweep, pick
 from .optimize import Request, optimize
 
 PAPER = {
@@ -67,9 +67,9 @@ def row(sol, **swept):
 def _both_ways(requests, start_low, start_high, pool=None):
     jobs = [(requests, start_low), (requests[::-1], start_high)]
     if pool is not None:
-        fwd, bwd = pool.map(_pass, *zip(*jobs, strict=True))
+        fwd, bwd = pool.map(follow_sweep, *zip(*jobs, strict=True))
     else:
-        fwd, bwd = (_pass(*j) for j in jobs)
+        fwd, bwd = (follow_sweep(*j) for j in jobs)
     return [pick(a, b) for a, b in zip(fwd, bwd[::-1], strict=True)], fwd, bwd[::-1]
 
 
@@ -85,8 +85,8 @@ def figure_2a(frequencies=None, amplitudes=(0.0, 0.03, 0.07), speed=0.4, pool=No
         reqs = [Request('treadmill', speed=speed, stride_frequency=f, amplitude=a)
                 for f in freqs]
         seed = optimize(reqs[mid])
-        out_lo = _pass(reqs[:mid + 1][::-1], seed)[-1]
-        out_hi = _pass(reqs[mid:], seed)[-1]
+        out_lo = follow_sweep(reqs[:mid + 1][::-1], seed)[-1]
+        out_hi = follow_sweep(reqs[mid:], seed)[-1]
         best, _, _ = _both_ways(reqs, out_lo, out_hi, pool)
         rows += [row(s, amplitude=a, stride_frequency_set=f) for s, f in zip(best, freqs,
                                                                               strict=True)]
@@ -120,7 +120,7 @@ def _undamped_branch(sizes, stiffness, min_width=0.0, intervals=30, pool=None):
     def follow():
         reqs = [Request('bridge', pedestrians=n, damping_scale=0.0, stiffness_scale=stiffness,
                         min_step_width=min_width, intervals=intervals) for n in sizes]
-        branch = _pass(reqs[::-1], optimize(reqs[-1], pool=pool))[::-1]
+        branch = follow_sweep(reqs[::-1], optimize(reqs[-1], pool=pool))[::-1]
         planar_cost = _planar(intervals, pool).summary['cost_of_transport']
         for i in range(len(reqs) - 2, -1, -1):      # downwards: a found point seeds the next
             if shakes(branch[i].summary, planar_cost):
@@ -140,7 +140,7 @@ def _planar(intervals=30, pool=None):
                    lambda: optimize(Request('ground', intervals=intervals), pool=pool))
 
 
-def _oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30, sizes=None,
+def oscillating_seed(n, damping, stiffness, min_width=0.0, intervals=30, sizes=None,
                       pool=None):
     """An oscillating gait at crowd size ``n``: from 0x damping, continued in damping.
 
@@ -185,7 +185,7 @@ def bridge_curves(curves, sizes=CROWD_SIZES, min_width=0.0, pool=None, progress=
         # it is solved once, on fixed ground (on an undamped deck even N = 1
         # would already prefer to oscillate).
         low = _planar(intervals, pool) if min_width == 0 else optimize(reqs[0], pool=pool)
-        high = _oscillating_seed(sizes[-1], damping, stiffness, min_width, intervals, sizes,
+        high = oscillating_seed(sizes[-1], damping, stiffness, min_width, intervals, sizes,
                                  pool)
         planar_cost = low.summary['cost_of_transport'] if min_width == 0 else None
         best, fwd, bwd = _both_ways(reqs, low, high, pool)
@@ -225,7 +225,7 @@ def _refine_transition(best, bwd, sizes, damping, stiffness, min_width, interval
     for i in range(len(sizes) - 2, -1, -1):
         if osc[i] or not any(osc[i + 1:]):
             continue
-        seed = _oscillating_seed(sizes[i], damping, stiffness, min_width, intervals, sizes,
+        seed = oscillating_seed(sizes[i], damping, stiffness, min_width, intervals, sizes,
                                  pool)
         if not (seed.success and shakes(seed.summary)):
             break                         # no oscillating branch here
@@ -312,7 +312,7 @@ def _figure_s1(pool=None, progress=None):
 
 
 def _figure_s7(pool=None, progress=None):
-    seed = _oscillating_seed(1000, 0.4, 1.0)
+    seed = oscillating_seed(1000, 0.4, 1.0)
     rows, summary = force_profile(Request('bridge', pedestrians=1000, damping_scale=0.4), seed)
     if progress:
         progress(1, 1)

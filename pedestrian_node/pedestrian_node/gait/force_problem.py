@@ -34,11 +34,17 @@ import casadi as ca
 import numpy as np
 
 from . import cost as metabolic
+from .biped import PLATFORM, STATE, STEP_START, ZP, ZPD, J, X, leg, platform_constants, rk4
 from .errors import GaitError
-from .ip_problem import KINDS, NS, Solution, trajectory
+from .ip_problem import KINDS, NS, Solution, W, trajectory
+from .layout import Layout
 from .units import Platform
 
 F_MAX = 4.0
+#: the NLP's parameters, in order (the last: the straight-leg homotopy weight)
+PARAMETERS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width',
+              'straight_leg_weight')
+P = Layout.of(PARAMETERS)
 
 
 @dataclass(frozen=True)
@@ -63,43 +69,63 @@ class ForceStructure:
             raise GaitError('on the treadmill the stride frequency is the platform frequency')
 
 
-def _rhs(s, force, foot, plat):
-    """State: x y z vx vy vz zp zpd J W+ W-."""
-    k, b, mu = plat[0], plat[1], plat[2]
-    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+def decision_layout(segments: int, power_nodes: int) -> Layout:
+    """The force-parameterised NLP's unknowns, each with its bounds.
+
+    Per step ``i``: ``start`` (as the IP problem's, only the height bounded),
+    ``step_time`` and the leg ``force`` at the ``segments + 1`` nodes; foot 2
+    and the stride length; then per step the positive and negative parts of
+    the leg power at every RK node (slacks, >= 0).
+    """
+    w = Layout()
+    for i in range(2):
+        w.add('start', NS, [0.2 if n == 'y' else -np.inf for n in STEP_START],
+              [1.0 if n == 'y' else np.inf for n in STEP_START], index=i)
+        w.add('step_time', 1, 0.2, 8.0, index=i)
+        w.add('force', segments + 1, 0.0, F_MAX, index=i)
+    w.add('foot_x', 1, 0.0, 2.0)
+    w.add('foot_z', 1, -1.0, 1.0)
+    w.add('stride_length', 1, 0.05, 4.0)
+    for i in range(2):
+        w.add('power_positive', power_nodes, 0.0, np.inf, index=i)
+        w.add('power_negative', power_nodes, 0.0, np.inf, index=i)
+    return w
+
+
+def _rhs(s, force, foot, platform):
+    """Stance with a given leg force (any leg length): the state of :mod:`.biped`."""
+    k, b, mu = platform_constants(platform)
+    r, _ = leg(s, foot)
     e = r / ca.norm_2(r)
-    zpdd = -b * s[7] - k * s[6] - mu * force * e[2]
+    zpdd = -b * s[ZPD] - k * s[ZP] - mu * force * e[2]
     acc = force * e - ca.vertcat(0, 1, 0)
-    return ca.vertcat(s[3:6], acc, s[7], zpdd, force, 0, 0)
+    return ca.vertcat(s[3:6], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
 
 
 def _power(s, force, foot):
-    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
-    v_rel = ca.vertcat(s[3], s[4], s[5] - s[7])
+    """Leg power ``F l'``."""
+    r, v_rel = leg(s, foot)
     return force * ca.dot(v_rel, r) / ca.norm_2(r)
 
 
 class ForceGaitProblem:
     """The NLP of one force-parameterised structure, solved with parameters."""
 
-    PARAMS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width',
-              'straight_leg_weight')
+    PARAMS = PARAMETERS
 
     def __init__(self, structure: ForceStructure, ipopt_options: dict | None = None):
         self.structure = st = structure
         t0 = time.perf_counter()
         m = st.segments
-        per_step = NS + 1 + (m + 1)
-        self.per_step = per_step
         nodes = m * st.substeps + 1                  # power nodes per step
         self.power_nodes = nodes
-        nw = 2 * per_step + 3 + 4 * nodes            # + p+ and p- per node and step
-        w = ca.SX.sym('w', nw)
-        slack0 = 2 * per_step + 3
-        p = ca.SX.sym('p', len(self.PARAMS))
-        par = dict(zip(self.PARAMS, ca.vertsplit(p), strict=True))
-        plat = ca.vertcat(par['k'], par['b'], par['mu'])
-        xf2, zf2, stride = w[2 * per_step], w[2 * per_step + 1], w[2 * per_step + 2]
+        self.layout = lay = decision_layout(m, nodes)
+        self.nw = lay.size
+        w = ca.SX.sym('w', lay.size)
+        p = ca.SX.sym('p', P.size)
+        plat = ca.vertcat(*(P.get(p, n) for n in PLATFORM))
+        xf2, zf2, stride = lay.get(w, 'foot_x'), lay.get(w, 'foot_z'), \
+            lay.get(w, 'stride_length')
         feet = [ca.vertcat(0, 0), ca.vertcat(xf2, zf2)]
         g, lbg, ubg = [], [], []
 
@@ -108,47 +134,36 @@ class ForceGaitProblem:
             lbg.extend([lo] * expr.shape[0])
             ubg.extend([hi] * expr.shape[0])
 
-        s_sym = ca.SX.sym('s', 11)
-        f_sym = ca.SX.sym('f')
+        # one RK4 substep with the force linear in time, f0 -> f0 + df
+        s_sym = ca.SX.sym('s', len(STATE))
+        f_sym, df_sym, dt_sym = ca.SX.sym('f'), ca.SX.sym('df'), ca.SX.sym('dt')
         foot_sym = ca.SX.sym('foot', 2)
-        plat_sym = ca.SX.sym('plat', 3)
-        dt_sym = ca.SX.sym('dt')
-        df_sym = ca.SX.sym('df')   # force slope over the substep
-
-        def rhs(s, f):
-            return _rhs(s, f, foot_sym, plat_sym)
-
-        k1 = rhs(s_sym, f_sym)
-        k2 = rhs(s_sym + dt_sym / 2 * k1, f_sym + df_sym / 2)
-        k3 = rhs(s_sym + dt_sym / 2 * k2, f_sym + df_sym / 2)
-        k4 = rhs(s_sym + dt_sym * k3, f_sym + df_sym)
-        rk4 = ca.Function('rk4f', [s_sym, f_sym, df_sym, foot_sym, plat_sym, dt_sym],
-                          [s_sym + dt_sym / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-        self._rk4 = rk4
+        plat_sym = ca.SX.sym('plat', len(PLATFORM))
+        step = rk4(lambda tau, x: _rhs(x, f_sym + tau * df_sym, foot_sym, plat_sym), s_sym,
+                   dt_sym)
+        self._rk4 = ca.Function('rk4f', [s_sym, f_sym, df_sym, foot_sym, plat_sym, dt_sym],
+                                [step])
 
         totals = {'J': 0, 'Wp': 0, 'Wn': 0, 'swing': 0}
-        lengths, steps = [], []
-        for i in range(2):
-            o = i * per_step
-            s0, t_step = w[o:o + NS], w[o + NS]
-            forces = w[o + NS + 1:o + per_step]
-            steps.append((s0, t_step, forces))
+        lengths = []
+        steps = [(lay.get(w, 'start', i), lay.get(w, 'step_time', i), lay.get(w, 'force', i))
+                 for i in range(2)]
         for i, (s0, t_step, forces) in enumerate(steps):
             foot = feet[i]
-            s = ca.vertcat(s0, 0, 0, 0)
+            s = ca.vertcat(s0, 0, 0)                     # J and D start at 0
             h = t_step / (m * st.substeps)
-            pos = w[slack0 + 2 * i * nodes:slack0 + (2 * i + 1) * nodes]
-            neg = w[slack0 + (2 * i + 1) * nodes:slack0 + (2 * i + 2) * nodes]
+            pos = lay.get(w, 'power_positive', i)
+            neg = lay.get(w, 'power_negative', i)
             powers = []
             for j in range(m):
                 for q in range(st.substeps):
                     f0 = forces[j] + (forces[j + 1] - forces[j]) * q / st.substeps
                     df = (forces[j + 1] - forces[j]) / st.substeps
-                    r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+                    r, _ = leg(s, foot)
                     lengths.append(ca.dot(r, r))
                     powers.append(_power(s, f0, foot))
-                    s = rk4(s, f0, df, foot, plat, h)
-            r = ca.vertcat(s[0] - foot[0], s[1], s[2] - foot[1] - s[6])
+                    s = self._rk4(s, f0, df, foot, plat, h)
+            r, _ = leg(s, foot)
             lengths.append(ca.dot(r, r))
             powers.append(_power(s, forces[m], foot))
             # leg power = p+ - p- at every node, p+- >= 0 (bounds): exact positive and
@@ -160,27 +175,28 @@ class ForceGaitProblem:
             totals['Wn'] -= h * ca.dot(ca.DM(quad), neg)
             new_foot = feet[1] if i == 0 else ca.vertcat(stride, 0)
             shift = 0 if i == 0 else stride
-            r_new = ca.vertcat(s[0] - new_foot[0], s[1], s[2] - new_foot[1] - s[6])
+            r_new, _ = leg(s, new_foot)
             constrain(ca.dot(r_new, r_new), 0, 1)          # the new foot is within reach
             nxt = steps[(i + 1) % 2][0]
-            target = ca.vertcat(s[0] - shift, s[1:NS])
-            rows = NS if (i == 0 or st.kind == 'bridge') else 6
+            target = ca.vertcat(s[X] - shift, s[X + 1:NS])
+            rows = NS if (i == 0 or st.kind == 'bridge') else ZP   # body state only
             constrain(nxt[:rows] - target[:rows], 0, 0)
-            totals['J'] += s[8]
+            totals['J'] += s[J]
             totals['swing'] += metabolic.swing(stride, t_step)
         constrain(ca.vertcat(*lengths), 0, 1)               # leg length <= 1
         t_stride = steps[0][1] + steps[1][1]
         s1 = steps[0][0]
         if st.kind == 'ground':
-            constrain(ca.vertcat(s1[6], s1[7]), 0, 0)
+            constrain(ca.vertcat(s1[ZP], s1[ZPD]), 0, 0)
         elif st.kind == 'treadmill':
-            constrain(s1[6] ** 2 + s1[7] ** 2 / par['k'] - par['amplitude'] ** 2, 0, 0)
+            constrain(s1[ZP] ** 2 + s1[ZPD] ** 2 / P.get(p, 'k') - P.get(p, 'amplitude') ** 2,
+                      0, 0)
         if st.fixed_speed:
-            constrain(stride - par['speed'] * t_stride, 0, 0)
+            constrain(stride - P.get(p, 'speed') * t_stride, 0, 0)
         if st.fixed_stride_frequency:
-            constrain(t_stride * par['stride_frequency'] - 1, 0, 0)
+            constrain(t_stride * P.get(p, 'stride_frequency') - 1, 0, 0)
         if st.min_step_width:
-            constrain(zf2 - par['min_step_width'], 0, ca.inf)
+            constrain(zf2 - P.get(p, 'min_step_width'), 0, ca.inf)
         terms = {
             'resting': metabolic.resting(t_stride),
             'stance_work': metabolic.stance_work(totals['Wp'], totals['Wn']),
@@ -191,10 +207,9 @@ class ForceGaitProblem:
         # Homotopy term: a penalty on bent legs, reduced to 0 over successive
         # solves (see solve_homotopy); at weight 0 the problem is the paper's.
         bend = ca.sumsqr(1 - ca.vertcat(*lengths)) / len(lengths)
-        objective = cot + par['straight_leg_weight'] * bend
+        objective = cot + P.get(p, 'straight_leg_weight') * bend
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self.nw = nw
-        self.lbw, self.ubw = self._bounds()
+        self.lbw, self.ubw = lay.bounds()
         opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
                 'ipopt.tol': 1e-8, 'ipopt.max_iter': 1500}
         opts.update(ipopt_options or {})
@@ -205,25 +220,13 @@ class ForceGaitProblem:
                                                          totals['Wn'], stride, t_stride])
         self.build_seconds = time.perf_counter() - t0
 
-    def _bounds(self):
-        lo, hi = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
-        for i in range(2):
-            o = i * self.per_step
-            lo[o + 1], hi[o + 1] = 0.2, 1.0
-            lo[o + NS], hi[o + NS] = 0.2, 8.0
-            lo[o + NS + 1:o + self.per_step] = 0.0
-            hi[o + NS + 1:o + self.per_step] = F_MAX
-        o = 2 * self.per_step
-        lo[o], hi[o] = 0.0, 2.0
-        lo[o + 1], hi[o + 1] = -1.0, 1.0
-        lo[o + 2], hi[o + 2] = 0.05, 4.0
-        lo[o + 3:] = 0.0                      # p+ and p- >= 0
-        return lo, hi
-
     def parameter_vector(self, platform: Platform, amplitude=0.0, speed=0.0,
                          stride_frequency=0.0, min_step_width=0.0, straight_leg_weight=0.0):
-        return np.array([platform.k, platform.b, platform.mu, amplitude, speed,
-                         stride_frequency, min_step_width, straight_leg_weight], dtype=float)
+        """The parameter vector, in :data:`PARAMETERS` order."""
+        values = {'k': platform.k, 'b': platform.b, 'mu': platform.mu, 'amplitude': amplitude,
+                  'speed': speed, 'stride_frequency': stride_frequency,
+                  'min_step_width': min_step_width, 'straight_leg_weight': straight_leg_weight}
+        return np.array([values[name] for name in PARAMETERS], dtype=float)
 
     def solve_homotopy(self, parameters: np.ndarray, guess: np.ndarray,
                        weights=(10.0, 1.0, 0.1, 0.01, 0.0)) -> Solution:
@@ -231,7 +234,7 @@ class ForceGaitProblem:
         w, sol, total = guess, None, 0.0
         for weight in weights:
             p = np.array(parameters, dtype=float)
-            p[7] = weight
+            p[P['straight_leg_weight']] = weight
             sol = self.solve(p, w)
             total += sol.solve_seconds
             if sol.success or weight == weights[-1]:
@@ -242,13 +245,12 @@ class ForceGaitProblem:
     def seed_from_ip(self, ip: Solution) -> np.ndarray:
         """Initial guess from an IP optimum: its states, step times and force profile."""
         traj = trajectory(ip)
-        m = self.structure.segments
+        lay, m = self.layout, self.structure.segments
         w = np.zeros(self.nw)
         for i, st in enumerate(traj['steps']):
-            o = i * self.per_step
-            w[o:o + NS] = st['state'][0][:NS]
+            w[lay['start', i]] = st['state'][0][:NS]
             t = st['t'] - st['t'][0]
-            w[o + NS] = t[-1]
+            w[lay['step_time', i]] = t[-1]
             nodes = np.linspace(0.0, t[-1], m + 1)
             f = np.interp(nodes, t, st['force'])
             dt = t[-1] / m
@@ -256,11 +258,11 @@ class ForceGaitProblem:
             prev = traj['steps'][i - 1]
             f[0] += 2 * prev['heel_strike'] / dt
             f[-1] += 2 * st['push_off'] / dt
-            w[o + NS + 1:o + self.per_step] = np.clip(f, 0, F_MAX)
-        o = 2 * self.per_step
-        ipw = ip.w
-        w[o:o + 3] = ipw[-3:]
-        w[o + 3:] = 1e-3
+            w[lay['force', i]] = np.clip(f, 0, F_MAX)
+        for name in ('foot_x', 'foot_z', 'stride_length'):
+            w[lay[name]] = W.get(ip.w, name)
+        for i in range(2):
+            w[lay['power_positive', i]] = w[lay['power_negative', i]] = 1e-3
         return w
 
     def solve(self, parameters: np.ndarray, guess: np.ndarray) -> Solution:
@@ -270,24 +272,21 @@ class ForceGaitProblem:
         seconds = time.perf_counter() - t0
         stats = self.solver.stats()
         w = np.asarray(out['x']).ravel()
-        sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist(), strict=True)),
-                       w, stats['return_status'], bool(stats['success']),
-                       int(stats['iter_count']), seconds)
-        sol.summary = self.describe(w, parameters)
-        return sol
+        return Solution(self.structure, dict(zip(PARAMETERS, parameters.tolist(), strict=True)),
+                        w, stats['return_status'], bool(stats['success']),
+                        int(stats['iter_count']), seconds, self.describe(w, parameters),
+                        problem=self)
 
     def profile(self, w, parameters, samples: int = 1) -> list[dict]:
         """Leg force, length and power over each step, re-simulated."""
-        st = self.structure
-        plat = np.asarray(parameters[:3], dtype=float)
-        o2 = 2 * self.per_step
-        feet = [np.zeros(2), np.asarray(w[o2:o2 + 2])]
+        st, lay = self.structure, self.layout
+        plat = np.array([P.get(parameters, n) for n in PLATFORM], dtype=float)
+        feet = [np.zeros(2), np.array([lay.get(w, 'foot_x'), lay.get(w, 'foot_z')])]
         out, t0 = [], 0.0
         for i in range(2):
-            o = i * self.per_step
-            s = np.concatenate([w[o:o + NS], [0, 0, 0]])
-            t_step = w[o + NS]
-            forces = w[o + NS + 1:o + self.per_step]
+            s = np.concatenate([lay.get(w, 'start', i), [0, 0]])
+            t_step = lay.get(w, 'step_time', i)
+            forces = lay.get(w, 'force', i)
             n_sub = st.substeps * samples
             h = t_step / (st.segments * n_sub)
             ts, fs, ls, ps = [], [], [], []
@@ -295,8 +294,7 @@ class ForceGaitProblem:
                 for q in range(n_sub):
                     f0 = forces[j] + (forces[j + 1] - forces[j]) * q / n_sub
                     df = (forces[j + 1] - forces[j]) / n_sub
-                    r = np.array([s[0] - feet[i][0], s[1], s[2] - feet[i][1] - s[6]])
-                    v_rel = np.array([s[3], s[4], s[5] - s[7]])
+                    r, v_rel = (np.asarray(v).ravel() for v in leg(ca.DM(s), feet[i]))
                     length = np.linalg.norm(r)
                     ts.append(t0 + (j * n_sub + q) * h)
                     fs.append(f0)
@@ -311,7 +309,6 @@ class ForceGaitProblem:
     def describe(self, w, parameters) -> dict:
         vals = [float(np.asarray(v).ravel()[0]) for v in self.evaluate(w, parameters)]
         cot, rest, work, force, swing, wp, wn, stride, t_stride = vals
-        o2 = 2 * self.per_step
         prof = self.profile(w, parameters)
         lengths = np.concatenate([p['length'] for p in prof])
         return {
@@ -319,8 +316,8 @@ class ForceGaitProblem:
             'cost_terms': {'resting': rest / stride, 'stance_work': work / stride,
                            'stance_force': force / stride, 'swing': swing / stride},
             'speed': stride / t_stride, 'stride_frequency': 1.0 / t_stride,
-            'stride_length': stride, 'step_length': float(w[o2]),
-            'step_width': abs(float(w[o2 + 1])),
+            'stride_length': stride, 'step_length': float(self.layout.get(w, 'foot_x')),
+            'step_width': abs(float(self.layout.get(w, 'foot_z'))),
             'positive_work': wp, 'negative_work': wn,
             'max_leg_force': float(max(p['force'].max() for p in prof)),
             'fraction_near_full_length': float(np.mean(lengths > 0.99)),

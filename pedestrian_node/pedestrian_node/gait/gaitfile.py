@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .biped import STATE
+from .biped import STEP_START
 from .errors import GaitFileError
-from .ip_problem import NS, Solution, Structure, trajectory, unpack
+from .ip_problem import Solution, Structure, trajectory, unpack
 from .units import Units
 
 FORMAT = 'crowdbridge-gait'
@@ -66,7 +66,7 @@ def to_document(sol: Solution, request=None) -> dict:
         'solver': {'status': sol.status, 'success': sol.success,
                    'iterations': sol.iterations, 'solve_seconds': sol.solve_seconds},
         'summary': sol.summary,
-        'steps': [{'initial_state': dict(zip(STATE[:NS], np.asarray(st['s0']).tolist(),
+        'steps': [{'initial_state': dict(zip(STEP_START, np.asarray(st['s0']).tolist(),
                                              strict=True)),
                    'foot': [float(x) for x in tr['foot']],
                    'step_time': float(st['T']), 'push_off': tr['push_off'],
@@ -103,14 +103,13 @@ def load(path: str | Path) -> Solution:
         raise GaitFileError(f'{path} is gait file version {doc.get("version")!r}; this '
                             f'crowdbridge reads version {VERSION}')
     try:
+        mult = doc.get('multipliers') or {}
         sol = Solution(Structure(**doc['structure']), dict(doc['parameters']),
                        np.array(doc['decision_vector'], dtype=float), doc['solver']['status'],
                        bool(doc['solver']['success']), int(doc['solver']['iterations']),
-                       float(doc['solver']['solve_seconds']), doc['summary'])
-        mult = doc.get('multipliers')
-        if mult:
-            sol.lam_x = np.array(mult['bounds'], dtype=float)
-            sol.lam_g = np.array(mult['constraints'], dtype=float)
+                       float(doc['solver']['solve_seconds']), doc['summary'],
+                       lam_x=np.array(mult['bounds'], dtype=float) if mult else None,
+                       lam_g=np.array(mult['constraints'], dtype=float) if mult else None)
     except (KeyError, TypeError, ValueError) as exc:
         raise GaitFileError(f'{path}: malformed gait file ({exc})') from None
     return sol

@@ -31,15 +31,51 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from crowdbridge_protocol.deck_motion import amplitude_and_phase
+
 from . import cost as metabolic
+from .biped import PLATFORM, STEP_START, VZ, ZP, ZPD, J, X, Z, leg
+from .biped import D as DAMPER
 from .biped import F as BIPED
 from .errors import GaitError
+from .layout import Layout
 from .units import Platform
 
-NS = 8                 # free state components per step start (J and D start at 0)
-PER_STEP = NS + 2      # s0, T, I
-NW = 2 * PER_STEP + 3  # + xf2, zf2, D
+NS = len(STEP_START)   # state components a step starts from
 KINDS = ('ground', 'treadmill', 'bridge')
+
+#: bounds of each component of a step's start state (leg lengths, speeds): a box that
+#: every walk of interest lies well inside
+START_BOUNDS = {'x': (-1.0, 3.0), 'y': (0.2, 1.0), 'z': (-1.0, 1.0), 'vx': (0.0, 2.0),
+                'vy': (-2.0, 2.0), 'vz': (-2.0, 2.0), 'zp': (-1.0, 1.0), 'zpd': (-3.0, 3.0)}
+
+
+def decision_layout() -> Layout:
+    """The IP NLP's unknowns, each with its bounds.
+
+    Per step ``i`` (0, 1): ``start`` (the state just after heel-strike),
+    ``step_time``, ``push_off`` (impulse magnitude); then foot 2
+    (``foot_x``, ``foot_z``) and the ``stride_length``.
+    """
+    w = Layout()
+    for i in range(2):
+        w.add('start', NS, [START_BOUNDS[n][0] for n in STEP_START],
+              [START_BOUNDS[n][1] for n in STEP_START], index=i)
+        w.add('step_time', 1, 0.2, 8.0, index=i)
+        w.add('push_off', 1, 0.0, 2.0, index=i)
+    w.add('foot_x', 1, 0.0, 2.0)        # foot 2 ahead of foot 1
+    w.add('foot_z', 1, -1.0, 1.0)
+    w.add('stride_length', 1, 0.05, 4.0)
+    return w
+
+
+W = decision_layout()
+NW = W.size
+
+#: the NLP's parameters, in order
+PARAMETERS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width',
+              'stride_length', 'max_leg_force', 'max_impulse')
+P = Layout.of(PARAMETERS)
 
 
 @dataclass(frozen=True)
@@ -79,16 +115,18 @@ class Solution:
     summary: dict = field(default_factory=dict)
     lam_x: np.ndarray | None = None     # IPOPT's bound multipliers, for warm starts
     lam_g: np.ndarray | None = None     # IPOPT's constraint multipliers
+    problem: object | None = None       # the problem that solved it (force-parameterised)
 
 
 def unpack(w):
-    """Named pieces of the decision vector (works on numbers and symbols)."""
-    steps = []
-    for i in range(2):
-        o = i * PER_STEP
-        steps.append({'s0': w[o:o + NS], 'T': w[o + NS], 'I': w[o + NS + 1]})
-    o = 2 * PER_STEP
-    return steps, w[o], w[o + 1], w[o + 2]
+    """Named pieces of the decision vector (works on numbers and symbols).
+
+    ``(steps, xf2, zf2, stride)`` with ``steps[i]`` = ``{'s0', 'T', 'I'}``:
+    the start state, step time and push-off impulse of step ``i``.
+    """
+    steps = [{'s0': W.get(w, 'start', i), 'T': W.get(w, 'step_time', i),
+              'I': W.get(w, 'push_off', i)} for i in range(2)]
+    return steps, W.get(w, 'foot_x'), W.get(w, 'foot_z'), W.get(w, 'stride_length')
 
 
 NEAR_ITERATIONS = 150   # a continuation step that takes longer is not near
@@ -97,16 +135,18 @@ NEAR_ITERATIONS = 150   # a continuation step that takes longer is not near
 class IPGaitProblem:
     """The NLP of one structure, solved with parameters."""
 
-    PARAMS = ('k', 'b', 'mu', 'amplitude', 'speed', 'stride_frequency', 'min_step_width',
-              'stride_length', 'max_leg_force', 'max_impulse')
+    PARAMS = PARAMETERS
 
     def __init__(self, structure: Structure, ipopt_options: dict | None = None):
         self.structure = st = structure
         t0 = time.perf_counter()
         w = ca.SX.sym('w', NW)
-        p = ca.SX.sym('p', len(self.PARAMS))
-        par = dict(zip(self.PARAMS, ca.vertsplit(p), strict=True))
-        plat = ca.vertcat(par['k'], par['b'], par['mu'])
+        p = ca.SX.sym('p', P.size)
+
+        def par(name):
+            return P.get(p, name)
+
+        plat = ca.vertcat(par('k'), par('b'), par('mu'))
         steps, xf2, zf2, stride = unpack(w)
         feet = [ca.vertcat(0, 0), ca.vertcat(xf2, zf2)]
         n = st.intervals
@@ -121,7 +161,7 @@ class IPGaitProblem:
         forces = []
         for i, step in enumerate(steps):
             foot = feet[i]
-            s = ca.vertcat(step['s0'], 0, 0)
+            s = ca.vertcat(step['s0'], 0, 0)            # J and D start at 0
             dt = step['T'] / n
             for _ in range(n):
                 f_node, _ = BIPED['force'](s, foot, plat)
@@ -130,50 +170,50 @@ class IPGaitProblem:
             f_end, _ = BIPED['force'](s, foot, plat)
             forces.append(f_end)
             if st.bounded_impulse:
-                constrain(step['I'] - par['max_impulse'], -ca.inf, 0)
+                constrain(step['I'] - par('max_impulse'), -ca.inf, 0)
             s_po, w_po = BIPED['impulse'](s, foot, plat, step['I'])
             if i == 0:
                 new_foot, shift = feet[1], 0
             else:
                 new_foot, shift = ca.vertcat(stride, 0), stride
-            r = ca.vertcat(s_po[0] - new_foot[0], s_po[1], s_po[2] - new_foot[1] - s_po[6])
+            r, _ = leg(s_po, new_foot)
             constrain(ca.dot(r, r) - 1, 0, 0)                  # new leg exactly 1 long
             i_hs = BIPED['heel_strike'](s_po, new_foot, plat)
             constrain(i_hs, 0, ca.inf)                         # the foot cannot pull
             if st.bounded_impulse:
-                constrain(i_hs - par['max_impulse'], -ca.inf, 0)
+                constrain(i_hs - par('max_impulse'), -ca.inf, 0)
             s_hs, w_hs = BIPED['impulse'](s_po, new_foot, plat, i_hs)
             nxt = steps[(i + 1) % 2]['s0']
-            target = ca.vertcat(s_hs[0] - shift, s_hs[1:NS])
+            target = ca.vertcat(s_hs[X] - shift, s_hs[X + 1:NS])   # x shifted by a stride
             # On ground and treadmill the platform's motion is prescribed and
             # returns to its start after one stride by construction; imposing
             # its periodicity again would add redundant equalities (LICQ fails
             # and IPOPT stalls).  Only the bridge's deck state is periodic by
             # constraint.
-            rows = NS if (i == 0 or st.kind == 'bridge') else 6
+            rows = NS if (i == 0 or st.kind == 'bridge') else ZP   # body state only
             constrain(nxt[:rows] - target[:rows], 0, 0)        # continuity / periodicity
-            totals['J'] += s[8]
-            totals['D'] += s[9]
+            totals['J'] += s[J]
+            totals['D'] += s[DAMPER]
             totals['W_pos'] += w_po
             totals['W_neg'] += w_hs
             totals['swing'] += metabolic.swing(stride, step['T'])
         constrain(ca.vertcat(*forces), 0, ca.inf)              # leg force >= 0
         if st.bounded_force:
-            constrain(ca.vertcat(*forces) - par['max_leg_force'], -ca.inf, 0)
+            constrain(ca.vertcat(*forces) - par('max_leg_force'), -ca.inf, 0)
         t_stride = steps[0]['T'] + steps[1]['T']
         s1 = steps[0]['s0']
         if st.kind == 'ground':
-            constrain(ca.vertcat(s1[6], s1[7]), 0, 0)
+            constrain(ca.vertcat(s1[ZP], s1[ZPD]), 0, 0)
         elif st.kind == 'treadmill':   # zp = A sin(w t + phi): the phase is free
-            constrain(s1[6] ** 2 + s1[7] ** 2 / par['k'] - par['amplitude'] ** 2, 0, 0)
+            constrain(s1[ZP] ** 2 + s1[ZPD] ** 2 / par('k') - par('amplitude') ** 2, 0, 0)
         if st.fixed_speed:
-            constrain(stride - par['speed'] * t_stride, 0, 0)
+            constrain(stride - par('speed') * t_stride, 0, 0)
         if st.fixed_stride_frequency:
-            constrain(t_stride * par['stride_frequency'] - 1, 0, 0)
+            constrain(t_stride * par('stride_frequency') - 1, 0, 0)
         if st.fixed_stride_length:
-            constrain(stride - par['stride_length'], 0, 0)
+            constrain(stride - par('stride_length'), 0, 0)
         if st.min_step_width:
-            constrain(zf2 - par['min_step_width'], 0, ca.inf)
+            constrain(zf2 - par('min_step_width'), 0, ca.inf)
 
         terms = {
             'resting': metabolic.resting(t_stride),
@@ -184,7 +224,7 @@ class IPGaitProblem:
         cot = sum(terms.values()) / stride
         self._g = ca.vertcat(*g)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self.lbw, self.ubw = self._bounds()
+        self.lbw, self.ubw = W.bounds()
         opts = {'ipopt.print_level': 0, 'print_time': False, 'ipopt.sb': 'yes',
                 'ipopt.tol': 1e-10, 'ipopt.constr_viol_tol': 1e-10, 'ipopt.max_iter': 400}
         opts.update(ipopt_options or {})
@@ -210,30 +250,15 @@ class IPGaitProblem:
         self.evaluate = ca.Function('evaluate', [w, p], outputs)
         self.build_seconds = time.perf_counter() - t0
 
-    def _bounds(self):
-        lo = np.full(NW, -np.inf)
-        hi = np.full(NW, np.inf)
-        box = {0: (-1.0, 3.0), 2: (-1.0, 1.0), 3: (0.0, 2.0), 4: (-2.0, 2.0), 5: (-2.0, 2.0),
-               6: (-1.0, 1.0), 7: (-3.0, 3.0)}
-        for i in range(2):
-            o = i * PER_STEP
-            for j, (a, b) in box.items():
-                lo[o + j], hi[o + j] = a, b
-            lo[o + 1], hi[o + 1] = 0.2, 1.0           # body height
-            lo[o + NS], hi[o + NS] = 0.2, 8.0          # step time
-            lo[o + NS + 1], hi[o + NS + 1] = 0.0, 2.0  # push-off impulse
-        o = 2 * PER_STEP
-        lo[o], hi[o] = 0.0, 2.0         # xf2: foot 2 ahead of foot 1
-        lo[o + 1], hi[o + 1] = -1.0, 1.0  # zf2
-        lo[o + 2], hi[o + 2] = 0.05, 4.0  # stride length
-        return lo, hi
-
     def parameter_vector(self, platform: Platform, amplitude=0.0, speed=0.0,
                          stride_frequency=0.0, min_step_width=0.0, stride_length=0.0,
                          max_leg_force=1e3, max_impulse=1e3):
-        return np.array([platform.k, platform.b, platform.mu, amplitude, speed,
-                         stride_frequency, min_step_width, stride_length, max_leg_force,
-                         max_impulse], dtype=float)
+        """The parameter vector, in :data:`PARAMETERS` order."""
+        values = {'k': platform.k, 'b': platform.b, 'mu': platform.mu, 'amplitude': amplitude,
+                  'speed': speed, 'stride_frequency': stride_frequency,
+                  'min_step_width': min_step_width, 'stride_length': stride_length,
+                  'max_leg_force': max_leg_force, 'max_impulse': max_impulse}
+        return np.array([values[name] for name in PARAMETERS], dtype=float)
 
     def solve(self, parameters: np.ndarray, guess: np.ndarray, lam_x=None, lam_g=None,
               near: bool = False) -> Solution:
@@ -252,13 +277,11 @@ class IPGaitProblem:
         seconds = time.perf_counter() - t0
         stats = solver.stats()
         w = np.asarray(out['x']).ravel()
-        sol = Solution(self.structure, dict(zip(self.PARAMS, parameters.tolist(), strict=True)), w,
-                       stats['return_status'], bool(stats['success']),
-                       int(stats['iter_count']), seconds,
-                       lam_x=np.asarray(out['lam_x']).ravel(),
-                       lam_g=np.asarray(out['lam_g']).ravel())
-        sol.summary = self.describe(w, parameters)
-        return sol
+        return Solution(self.structure, dict(zip(PARAMETERS, parameters.tolist(), strict=True)),
+                        w, stats['return_status'], bool(stats['success']),
+                        int(stats['iter_count']), seconds, self.describe(w, parameters),
+                        lam_x=np.asarray(out['lam_x']).ravel(),
+                        lam_g=np.asarray(out['lam_g']).ravel())
 
     def describe(self, w, parameters) -> dict:
         """The gait's numbers, in the paper's non-dimensional units."""
@@ -267,12 +290,11 @@ class IPGaitProblem:
         steps, xf2, zf2, stride = unpack(w)
         t_stride = float(steps[0]['T'] + steps[1]['T'])
         s1 = np.asarray(steps[0]['s0'])
-        k = parameters[0]
+        k, b, mu = (P.get(parameters, n) for n in ('k', 'b', 'mu'))
         amplitude, phase = float('nan'), float('nan')
         if k > 0:
-            w0 = math.sqrt(k)
-            amplitude = float(math.hypot(s1[6], s1[7] / w0))
-            phase = float(math.atan2(w0 * s1[6], s1[7]))
+            amplitude, phase = (float(v) for v in amplitude_and_phase(s1[ZP], s1[ZPD],
+                                                                      math.sqrt(k)))
         viol = np.concatenate([np.maximum(self.lbg - g, 0), np.maximum(g - self.ubg, 0)])
         return {
             'cost_of_transport': float(cot[0]),
@@ -290,21 +312,10 @@ class IPGaitProblem:
             'push_off_work': float(w_pos[0]),
             'heel_strike_work': float(w_neg[0]),
             'net_leg_work': float(w_pos[0] + w_neg[0]),
-            'damper_dissipation': float(parameters[1] / parameters[2] * d[0])
-            if parameters[2] > 0 else 0.0,
+            'damper_dissipation': float(b / mu * d[0]) if mu > 0 else 0.0,
             'min_leg_force': float(forces.min()),
             'constraint_violation': float(viol.max()) if viol.size else 0.0,
         }
-
-
-def simulate_step(s0, foot, platform, step_time, intervals):
-    """Integrate one IP stance numerically with the optimizer's own RK4."""
-    s = np.concatenate([s0, [0.0, 0.0]])
-    dt = step_time / intervals
-    plat = np.array([platform.k, platform.b, platform.mu])
-    for _ in range(intervals):
-        s = np.asarray(BIPED['rk4'](s, foot, plat, dt)).ravel()
-    return s
 
 
 def planar_guess(step_angle=0.26, speed=0.3, lateral=0.0) -> np.ndarray:
@@ -320,27 +331,26 @@ def planar_guess(step_angle=0.26, speed=0.3, lateral=0.0) -> np.ndarray:
                    speed * math.cos(th), speed * math.sin(th), 0.0, 0.0, 0.0])
     s = np.concatenate([s0, [0.0, 0.0]])
     dt, t = 0.01, 0.0
-    plat = np.zeros(3)
-    while s[0] < math.sin(th) and t < 8.0:
+    plat = np.zeros(len(PLATFORM))
+    while s[X] < math.sin(th) and t < 8.0:
         s = np.asarray(BIPED['rk4'](s, [0.0, 0.0], plat, dt)).ravel()
         t += dt
-    if s[0] < math.sin(th):
+    if s[X] < math.sin(th):
         raise GaitError(f'no planar step from angle {th} at speed {speed}: the body falls back')
     step = 2 * math.sin(th)
     w = np.zeros(NW)
     for i in range(2):
-        o = i * PER_STEP
         si = s0.copy()
-        si[0] += i * step
+        si[X] += i * step
         sign = 1 if i == 0 else -1
-        si[2] = -sign * lateral * 0.5
-        si[5] = sign * lateral * 0.5
-        w[o:o + NS] = si
-        w[o + NS] = t
-        w[o + NS + 1] = 0.1
-    w[2 * PER_STEP] = step
-    w[2 * PER_STEP + 1] = lateral
-    w[2 * PER_STEP + 2] = 2 * step
+        si[Z] = -sign * lateral * 0.5
+        si[VZ] = sign * lateral * 0.5
+        w[W['start', i]] = si
+        w[W['step_time', i]] = t
+        w[W['push_off', i]] = 0.1
+    w[W['foot_x']] = step
+    w[W['foot_z']] = lateral
+    w[W['stride_length']] = 2 * step
     return w
 
 
@@ -352,7 +362,7 @@ def trajectory(sol: Solution, samples_per_interval: int = 1) -> dict:
     and heel-strike impulse magnitudes and works that end the step.
     """
     p = sol.parameters
-    plat = np.array([p['k'], p['b'], p['mu']])
+    plat = np.array([p[n] for n in PLATFORM])
     steps, xf2, zf2, stride = unpack(sol.w)
     feet = [np.array([0.0, 0.0]), np.array([xf2, zf2])]
     n = sol.structure.intervals * samples_per_interval

@@ -51,14 +51,14 @@ def load(name: str) -> Solution:
 
 
 def build(directory: Path = DIRECTORY) -> list[Path]:
-    from .figures import _oscillating_seed
+    from .figures import oscillating_seed
     directory.mkdir(parents=True, exist_ok=True)
     out = []
     for name, (req, how) in ENTRIES.items():
         if how == 'cold':
             sol = optimize(req)
         else:
-            sol = _oscillating_seed(req.pedestrians, req.damping_scale, req.stiffness_scale)
+            sol = oscillating_seed(req.pedestrians, req.damping_scale, req.stiffness_scale)
         if not sol.success:
             raise RuntimeError(f'{name}: {sol.status}')
         target = directory / f'{name}.json'

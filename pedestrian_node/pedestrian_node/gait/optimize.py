@@ -13,13 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .biped import ZP, ZPD
 from .errors import GaitError
-from .ip_problem import NS, PER_STEP, IPGaitProblem, Solution, Structure, planar_guess
+from .ip_problem import IPGaitProblem, Solution, Structure, W, planar_guess
 from .units import Platform
 
 _PROBLEMS: dict[Structure, IPGaitProblem] = {}
-ZP, ZPD = 6, 7              # platform displacement and velocity in a step's start state
-STRIDE = 2 * PER_STEP + 2   # stride length in the decision vector
 
 
 def problem(structure: Structure) -> IPGaitProblem:
@@ -116,9 +115,9 @@ def seeds(req: Request, lateral=(0.0, 0.03, -0.03, 0.1)):
             except GaitError:
                 continue
             if req.stride_frequency is not None:     # both step times
-                w[NS] = w[PER_STEP + NS] = 0.5 / req.stride_frequency
+                w[W['step_time', 0]] = w[W['step_time', 1]] = 0.5 / req.stride_frequency
             if req.speed is not None and req.stride_frequency is not None:
-                w[STRIDE] = req.speed / req.stride_frequency
+                w[W['stride_length']] = req.speed / req.stride_frequency
             phases = [0.0]
             if req.kind == 'treadmill' and req.amplitude > 0:
                 phases = [math.pi / 2, 0.0, math.pi, -math.pi / 2]
@@ -129,8 +128,10 @@ def seeds(req: Request, lateral=(0.0, 0.03, -0.03, 0.1)):
                 if req.kind != 'ground' and plat.k > 0:
                     a = req.amplitude if req.kind == 'treadmill' else 0.01
                     om = math.sqrt(plat.k)
-                    wi[ZP], wi[ZPD] = a * math.sin(phi), a * om * math.cos(phi)
-                    wi[PER_STEP + ZP], wi[PER_STEP + ZPD] = -wi[ZP], -wi[ZPD]
+                    first, second = W['start', 0].start, W['start', 1].start
+                    wi[first + ZP], wi[first + ZPD] = a * math.sin(phi), a * om * math.cos(phi)
+                    # half a platform period later (one step) the platform is opposite
+                    wi[second + ZP], wi[second + ZPD] = -wi[first + ZP], -wi[first + ZPD]
                 out.append(wi)
     return out
 
@@ -156,7 +157,6 @@ def optimize_force_parameterised(req: Request, ip_seed: Solution | None = None,
                               req.stride_frequency or 0.0, req.min_step_width)
     sol = prob.solve(p, prob.seed_from_ip(ip))
     sol.summary['ip_cost_of_transport'] = ip.summary['cost_of_transport']
-    sol.problem = prob
     return sol
 
 

@@ -27,6 +27,8 @@ import math
 
 import numpy as np
 
+from crowdbridge_protocol.deck_motion import amplitude_and_phase
+
 
 def gaussian_density_at_mean(sigma: float) -> float:
     """``P(Omega_0)`` of a normal distribution centred on ``Omega_0``."""
@@ -50,8 +52,12 @@ def order_parameter(phases) -> float:
 
 
 def envelope(position, velocity, natural_frequency):
-    """Deck amplitude ``A = sqrt(y^2 + (y'/Omega_0)^2)`` at every sample."""
-    return np.hypot(position, np.asarray(velocity) / natural_frequency)
+    """Deck amplitude ``A = sqrt(y^2 + (y'/Omega_0)^2)`` at every sample.
+
+    The amplitude of :func:`crowdbridge_protocol.deck_motion.amplitude_and_phase`:
+    the deck's true amplitude while it moves at its natural frequency.
+    """
+    return amplitude_and_phase(position, np.asarray(velocity), natural_frequency)[0]
 
 
 def steady_window(t, fraction: float = 0.25):

@@ -19,7 +19,6 @@ file, so a run stopped half-way is still a valid recording.
 
 from __future__ import annotations
 
-import signal
 import struct
 import sys
 import tempfile
@@ -47,7 +46,7 @@ from rosbags.rosbag2.storage_mcap import McapWriter, write_channel, write_string
 from rosbags.typesys import Stores, get_typestore
 
 from crowdbridge_protocol import qos, topics
-from crowdbridge_protocol.spinning import SubscriptionSpinner
+from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
 
 # rosbag2 writes "infinite" QoS durations this way.
 _INFINITE = QosTime(sec=2147483647, nsec=4294967295)
@@ -192,14 +191,7 @@ class CrowdRecorder(Node):
 def main(argv=None):
     """Entry script ``crowd_recorder``: ``crowd_recorder --ros-args -p output:=DIR``."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {'requested': False}
-
-    def request_stop(signum, frame):
-        stop['requested'] = True
-
-    signal.signal(signal.SIGINT, request_stop)
-    signal.signal(signal.SIGTERM, request_stop)
-
+    stop = StopRequest()
     try:
         node = CrowdRecorder()
     except (RecorderError, OSError) as exc:
@@ -209,7 +201,7 @@ def main(argv=None):
     bag, drain = node.bag, node.drain_seconds
     executor = SubscriptionSpinner(node.context, node.subs)
     try:
-        while not (stop['requested'] or node.finished):
+        while not (stop.requested or node.finished):
             executor.spin_once(timeout_sec=0.1)
         # Drain what is still queued: stop after `drain` seconds without a message.
         node.last_message = time.monotonic()
