@@ -10,7 +10,7 @@ from conftest import run_crowdbridge, write_scenario
     (['--pedestrians', '0'], 'at least one pedestrian'),
     (['--pedestrians', '-5'], 'at least one pedestrian'),
     (['--per-process', '0'], 'per_process must be >= 1'),
-    (['--model', 'teleporter'], "unknown walker model 'teleporter'; known models: oscillator"),
+    (['--model', 'teleporter'], "unknown walker model 'teleporter'; known models: biped, oscillator"),
     (['--duration', '0'], 'duration must be > 0 s'),
     (['--duration', '-3'], 'duration must be > 0 s'),
     (['--domain-id', '300'], '--domain-id must be 0..101'),

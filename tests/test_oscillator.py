@@ -75,7 +75,7 @@ def test_order_parameter():
 
 
 def test_unknown_model_is_refused_by_name():
-    with pytest.raises(ValueError, match='known models: oscillator'):
+    with pytest.raises(ValueError, match='known models: biped, oscillator'):
         model_class('energy_optimal_v0')
 
 

@@ -27,9 +27,32 @@ from dataclasses import dataclass, field
 
 from crowdbridge_protocol import topics
 from crowdbridge_protocol.deck_motion import DeckSample
+from crowdbridge_protocol.parameters import ParameterError
 
 from .deck import DeckIntegrator, DeckParameters
 from .lockstep import Roster
+
+
+@dataclass(frozen=True)
+class SineMotion:
+    """A prescribed deck motion ``y = A sin(2 pi f t + phase)`` (a shaking treadmill, SI)."""
+
+    amplitude: float     # m
+    frequency: float     # Hz
+    phase: float = 0.0   # rad
+
+    def __post_init__(self):
+        if not (math.isfinite(self.amplitude) and self.amplitude >= 0.0):
+            raise ValueError(f'the treadmill amplitude must be >= 0 m, got {self.amplitude!r}')
+        if not (math.isfinite(self.frequency) and self.frequency > 0.0):
+            raise ValueError(f'the treadmill frequency must be > 0 Hz, got {self.frequency!r}')
+
+    def state(self, t: float) -> tuple[float, float, float]:
+        """Displacement, velocity and acceleration at ``t`` (s)."""
+        w = 2 * math.pi * self.frequency
+        arg = w * t + self.phase
+        a_sin, a_cos = self.amplitude * math.sin(arg), self.amplitude * math.cos(arg)
+        return a_sin, w * a_cos, -w * w * a_sin
 
 
 @dataclass(frozen=True)
@@ -45,7 +68,8 @@ class DeckMaster:
     """Roster, exact deck integrator and the step sequence of one run."""
 
     def __init__(self, deck: DeckParameters, coupling_step_ns: int, steps: int, roster: Roster,
-                 initial_displacement: float = 0.0, initial_velocity: float = 0.0):
+                 initial_displacement: float = 0.0, initial_velocity: float = 0.0,
+                 motion: SineMotion | None = None):
         if coupling_step_ns <= 0:
             raise ValueError(f'coupling step must be > 0 ns, got {coupling_step_ns!r}')
         self.deck = deck
@@ -55,9 +79,12 @@ class DeckMaster:
         self.roster = roster
         self.steps = max(1, int(steps))
         self.step = 0
+        self.motion = motion
         self.y = float(initial_displacement)
         self.v = float(initial_velocity)
         self.a = self.integrator.acceleration(self.y, self.v, 0.0)
+        if motion is not None:
+            self.y, self.v, self.a = motion.state(0.0)
         self.peak = abs(self.y)
         self.done = False
         self.stop_requested = False
@@ -75,7 +102,9 @@ class DeckMaster:
         return Event('/bridge', topics.EVENT_STARTED, {
             'walkers': str(len(self.roster)), 'coupling_step_s': repr(self.h),
             'duration_s': repr(self.steps * self.h),
-            'deck_natural_frequency_rad_s': repr(self.deck.natural_frequency)})
+            'deck_natural_frequency_rad_s': repr(self.deck.natural_frequency),
+            'motion': 'free' if self.motion is None else
+            f'sine {self.motion.amplitude!r} m {self.motion.frequency!r} Hz'})
 
     def begin_step(self) -> tuple[DeckSample, list[Event]]:
         """Start the current step: who is on the deck, and the state they are sent."""
@@ -96,10 +125,13 @@ class DeckMaster:
     def complete_step(self) -> None:
         """Advance the deck exactly under the step's summed force; then the next step."""
         continuous, total = self.roster.forces()
-        self.y, self.v = self.integrator.advance(self.y, self.v, total)
-        # The acceleration sent for t_{k+1} uses the continuous force only:
-        # an impulse is a spike in the interval, not a force at t_{k+1}.
-        self.a = self.integrator.acceleration(self.y, self.v, continuous)
+        if self.motion is not None:            # prescribed: the forces move nothing
+            self.y, self.v, self.a = self.motion.state((self.step + 1) * self.h_ns * 1e-9)
+        else:
+            self.y, self.v = self.integrator.advance(self.y, self.v, total)
+            # The acceleration sent for t_{k+1} uses the continuous force only:
+            # an impulse is a spike in the interval, not a force at t_{k+1}.
+            self.a = self.integrator.acceleration(self.y, self.v, continuous)
         self.peak = max(self.peak, abs(self.y))
         self.step += 1
         if self.step >= self.steps or self.stop_requested:
@@ -137,3 +169,19 @@ def roster_from(names, join_times, leave_times) -> Roster:
     """A roster from parameter-file values (s; leave ``topics.STAYS`` or inf: stays)."""
     return Roster(names, [topics.to_ns(t) for t in join_times],
                   [topics.leave_ns(t) for t in leave_times])
+
+
+def motion_from(parameters: dict) -> SineMotion | None:
+    """The deck's prescribed motion from bridge parameters (None: it moves freely)."""
+    from .parameters import MOTIONS
+    kind = parameters.get('motion', 'free')
+    if kind not in MOTIONS:
+        raise ParameterError(f'motion must be one of {", ".join(MOTIONS)}, got {kind!r}')
+    if kind == 'free':
+        return None
+    try:
+        return SineMotion(parameters.get('motion_amplitude', 0.0),
+                          parameters.get('motion_frequency', 1.0),
+                          parameters.get('motion_phase', 0.0))
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None

@@ -37,7 +37,7 @@ from crowdbridge_protocol.parameters import ParameterError
 from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
 
 from .deck import DeckParameters
-from .master import DeckMaster, Event, roster_from
+from .master import DeckMaster, Event, motion_from, roster_from
 from .parameters import BRIDGE_PARAMETERS
 
 EXIT_OK = 0
@@ -66,7 +66,8 @@ class BridgeNode(Node):
             raise ParameterError('roster, join_times and leave_times must have equal lengths')
         self.master = DeckMaster(deck, h_ns, round(p['duration'] / (h_ns * 1e-9)),
                                  roster_from(names, joins, leaves),
-                                 p['initial_displacement'], p['initial_velocity'])
+                                 p['initial_displacement'], p['initial_velocity'],
+                                 motion_from(p))
         self.expected_hosts = p['expected_hosts']
         self.expect_recorder = p['expect_recorder']
         self.loss_timeout = p['loss_timeout']

@@ -16,6 +16,7 @@ from crowdbridge_protocol.parameters import table
 
 #: the shortest coupling step: simulation time travels as integer ns
 MIN_COUPLING_STEP = 1e-6
+MOTIONS = ('free', 'sine')
 
 BRIDGE_PARAMETERS = table(
     P('mass', 'kg', MILLENNIUM_MODAL_MASS, 0.0, False, 'modal mass of the lateral mode'),
@@ -25,6 +26,13 @@ BRIDGE_PARAMETERS = table(
     P('stiffness_scale', '1', 1.0, 0.0, True, 'multiplies stiffness'),
     P('initial_displacement', 'm', 0.0, description='deck displacement at t = 0'),
     P('initial_velocity', 'm/s', 0.0, description='deck velocity at t = 0'),
+    P('motion', '', 'free', kind=str,
+      description='free: the deck moves under the feet\'s forces; sine: it follows '
+                  'motion_amplitude sin(2 pi motion_frequency t + motion_phase) exactly '
+                  '(a shaking treadmill; the forces are still recorded)'),
+    P('motion_amplitude', 'm', 0.0, 0.0, True, 'amplitude of the prescribed sine motion'),
+    P('motion_frequency', 'Hz', 1.0, 0.0, False, 'frequency of the prescribed sine motion'),
+    P('motion_phase', 'rad', 0.0, description='phase of the prescribed sine motion at t = 0'),
     P('loss_timeout', 's', 10.0, 0.0, False,
       'wall-clock time a walker may stay silent before it is declared lost'),
     P('discovery_timeout', 's', 120.0, 0.0, False,

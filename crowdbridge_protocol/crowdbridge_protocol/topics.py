@@ -51,15 +51,25 @@ FOOT_FORCE = Topic('/crowd/foot_force', 'geometry_msgs/msg/WrenchStamped', 'stre
                    'foreign walkers (one message per walker per step)',
                    '/bridge, crowd_recorder', recorded=True)
 EVENTS = Topic('/crowd/events', 'diagnostic_msgs/msg/DiagnosticArray', 'stream',
-               '/bridge', 'crowd_recorder, crowdbridge run', recorded=True)
+               '/bridge (run, joins, leaves, losses), pedestrian hosts (falls)',
+               'crowd_recorder, pedestrian hosts', recorded=True)
+STRIDES = Topic('/crowd/strides', 'trajectory_msgs/msg/JointTrajectory', 'stream',
+                'pedestrian hosts of biped walkers (one message per host per step in which '
+                'a walker completed a stride)', 'crowd_recorder', recorded=True)
 
-TOPICS = (CLOCK, DECK, FOOT_FORCES, FOOT_FORCE, EVENTS)
+TOPICS = (CLOCK, DECK, FOOT_FORCES, FOOT_FORCE, EVENTS, STRIDES)
+
+#: the statistics of a completed stride on /crowd/strides, one trajectory point each,
+#: in this order (non-dimensional: the walker's mass, leg length and sqrt(l/g))
+STRIDE_FIELDS = ('stride_time', 'stride_length', 'step_width', 'cost_of_transport',
+                 'resting', 'stance_work', 'stance_force', 'swing', 'deck_phase')
 
 # Event names on /crowd/events (DiagnosticStatus.message).
 EVENT_STARTED = 'started'
 EVENT_JOINED = 'joined'
 EVENT_LEFT = 'left'
 EVENT_LOST = 'lost'
+EVENT_FELL = 'fell'
 EVENT_FINISHED = 'finished'
 
 

@@ -9,7 +9,7 @@ reference loop calls it directly (see ``bridge_node.master``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -33,6 +33,8 @@ class HostReply:
     continuous: np.ndarray    # N
     impulsive: np.ndarray     # N (impulses / h)
     phase: np.ndarray         # rad
+    strides: list = field(default_factory=list)   # (walker, stride statistics) completed
+    falls: list = field(default_factory=list)     # (walker, reason) that fell
 
 
 class CrowdHost:
@@ -78,5 +80,9 @@ class CrowdHost:
             self._index = slice(None) if everyone else np.flatnonzero(active)
             self._names = self.names if everyone else [self.names[i] for i in self._index]
         i = self._index
+        strides = []
+        if reply.strides is not None and len(reply.strides[0]):
+            strides = [(self.names[w], row) for w, row in zip(*reply.strides, strict=True)]
+        falls = [(self.names[w], why) for w, why in reply.falls]
         return HostReply(t_ns, self._names, changed, reply.continuous[i], reply.impulsive[i],
-                         reply.phase[i])
+                         reply.phase[i], strides, falls)

@@ -24,15 +24,15 @@ import time
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from crowdbridge_protocol import qos, topics
 from crowdbridge_protocol.codec import ForceBatchWriter, read_deck
-from crowdbridge_protocol.deck_motion import DeckSample
+from crowdbridge_protocol.deck_motion import DeckSample, amplitude_and_phase
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
 from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
@@ -85,6 +85,12 @@ class HostNode(Node):
                                                  raw=True)
         self.events_sub = self.create_subscription(DiagnosticArray, topics.EVENTS.name,
                                                    self._on_events, qos.profile(topics.EVENTS))
+        # falls (biped walkers) and completed strides, for the recording
+        self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS.name,
+                                                qos.profile(topics.EVENTS))
+        self.strides_pub = self.create_publisher(JointTrajectory, topics.STRIDES.name,
+                                                 qos.profile(topics.STRIDES))
+        self.deck_natural_frequency = p['deck_natural_frequency']
         self.finished = False
         self._reply = ForceBatchWriter(self.get_name())   # name bytes kept between steps
 
@@ -95,7 +101,10 @@ class HostNode(Node):
         states that arrive meanwhile wait in the subscription's history.
         """
         start = time.monotonic()
-        while self.force_pub.get_subscription_count() < self.expected_subscribers:
+        recorder = max(self.expected_subscribers - 1, 0)     # beside the bridge
+        while (self.force_pub.get_subscription_count() < self.expected_subscribers
+               or self.strides_pub.get_subscription_count() < recorder
+               or self.events_pub.get_subscription_count() < recorder):
             if stop() or time.monotonic() - start > self.discovery_timeout:
                 return False
             time.sleep(0.01)
@@ -117,10 +126,48 @@ class HostNode(Node):
         self.force_pub.publish(self._reply.encode(
             reply.t_ns, continuous=reply.continuous, impulsive=reply.impulsive,
             phase=reply.phase))
+        if reply.strides:
+            self.strides_pub.publish(stride_message(reply.t_ns, self.get_name(), reply.strides))
+        if reply.falls:
+            self.events_pub.publish(fall_message(reply.t_ns, reply.falls, state,
+                                                 self.deck_natural_frequency))
 
     def _on_events(self, msg: DiagnosticArray):
         if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED for s in msg.status):
             self.finished = True
+
+
+def stride_message(t_ns: int, host: str, strides) -> JointTrajectory:
+    """Completed strides as a table: ``joint_names`` the walkers, ``points[j]`` field j.
+
+    ``points[j].positions[i]`` is ``topics.STRIDE_FIELDS[j]`` of walker
+    ``joint_names[i]`` (msgs_doc/crowd__strides.md).
+    """
+    msg = JointTrajectory()
+    topics.ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = host
+    msg.joint_names = [name for name, _ in strides]
+    table = np.array([row for _, row in strides], dtype=float)
+    msg.points = [JointTrajectoryPoint(positions=table[:, j].tolist())
+                  for j in range(len(topics.STRIDE_FIELDS))]
+    return msg
+
+
+def fall_message(t_ns: int, falls, deck_state, deck_natural_frequency) -> DiagnosticArray:
+    """``fell`` events on /crowd/events: who, why, and the deck's state then."""
+    _, y, v, _ = deck_state
+    amplitude, _ = amplitude_and_phase(y, v, deck_natural_frequency)
+    msg = DiagnosticArray()
+    topics.ns_to_stamp(t_ns, msg.header.stamp)
+    for name, why in falls:
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN, name=f'/crowd/{name}',
+                                  message=topics.EVENT_FELL)
+        status.values = [KeyValue(key='time', value=repr(t_ns * 1e-9)),
+                         KeyValue(key='reason', value=why),
+                         KeyValue(key='deck_displacement_m', value=repr(float(y))),
+                         KeyValue(key='deck_amplitude_m', value=repr(float(amplitude)))]
+        msg.status.append(status)
+    return msg
 
 
 def main(argv=None):

@@ -62,21 +62,46 @@ def rk4(rhs, s, dt):
     return s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
+def constraint_force(s, foot, free, mu):
+    """IP leg force that holds the leg at length 1, and the platform acceleration.
+
+    ``free`` is the platform's acceleration without the leg (``-b zp' - k zp``,
+    or a prescribed acceleration), ``mu`` its inverse mass per pedestrian (0: the
+    walker cannot move it).
+    """
+    r, v_rel = leg(s, foot)
+    force = (s[Y] - ca.dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
+    return force, free - mu * force * r[2]
+
+
 def leg_force(s, foot, platform):
     """IP leg force (leg length 1) and the platform acceleration, both at state ``s``."""
     k, b, mu = platform_constants(platform)
-    r, v_rel = leg(s, foot)
-    free = -b * s[ZPD] - k * s[ZP]
-    force = (s[Y] - ca.dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
-    return force, free - mu * force * r[2]
+    return constraint_force(s, foot, -b * s[ZPD] - k * s[ZP], mu)
+
+
+def _rhs(s, foot, force, zpdd):
+    r, _ = leg(s, foot)
+    acc = force * r / ca.norm_2(r) - ca.vertcat(0, 1, 0)
+    return ca.vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
 
 
 def stance_rhs(s, foot, platform):
     """Time derivative of the IP stance state."""
     force, zpdd = leg_force(s, foot, platform)
-    r, _ = leg(s, foot)
-    acc = force * r / ca.norm_2(r) - ca.vertcat(0, 1, 0)
-    return ca.vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
+    return _rhs(s, foot, force, zpdd)
+
+
+def prescribed_stance_rhs(s, foot, deck_acceleration):
+    """IP stance on a deck whose acceleration is given (a walker in a coupling step).
+
+    The same constraint force, with the deck's acceleration known instead of
+    computed from the deck's equation: a walker holds the acceleration it was
+    sent for the coupling step, and the deck's response to everyone's feet
+    arrives with the next deck state.
+    """
+    force, zpdd = constraint_force(s, foot, deck_acceleration, 0.0)
+    return _rhs(s, foot, force, zpdd)
 
 
 def leg_length_rate(s, foot):
@@ -114,12 +139,18 @@ def stance_step(s, foot, platform, dt):
     return rk4(lambda tau, x: stance_rhs(x, foot, platform), s, dt)
 
 
+def prescribed_stance_step(s, foot, deck_acceleration, dt):
+    """One RK4 step of IP stance on a deck of known acceleration."""
+    return rk4(lambda tau, x: prescribed_stance_rhs(x, foot, deck_acceleration), s, dt)
+
+
 def _functions():
     s = ca.SX.sym('s', NX)
     foot = ca.SX.sym('foot', 2)                  # xf, zf (platform frame)
     plat = ca.SX.sym('platform', len(PLATFORM))  # k, b, mu
     dt = ca.SX.sym('dt')
     mag = ca.SX.sym('I')
+    acc = ca.SX.sym('zpdd')
     force, zpdd = leg_force(s, foot, plat)
     after, work = impulse(s, foot, plat, mag)
     return {
@@ -130,6 +161,10 @@ def _functions():
                                    [heel_strike_impulse(s, foot, plat)]),
         'ldot': ca.Function('ldot', [s, foot], [leg_length_rate(s, foot)]),
         'rhs': ca.Function('rhs', [s, foot, plat], [stance_rhs(s, foot, plat)]),
+        'rk4_prescribed': ca.Function('rk4_prescribed', [s, foot, acc, dt],
+                                      [prescribed_stance_step(s, foot, acc, dt)]),
+        'force_prescribed': ca.Function('force_prescribed', [s, foot, acc],
+                                        [constraint_force(s, foot, acc, 0.0)[0]]),
     }
 
 

@@ -1,9 +1,11 @@
 """Walker models, by the name the ``model`` parameter uses."""
 
 from .base import COMMON_PARAMETERS, CrowdModel, CrowdReply, DeckSample
+from .biped import BipedCrowd
 from .oscillator import OscillatorCrowd
 
-MODELS: dict[str, type[CrowdModel]] = {OscillatorCrowd.name: OscillatorCrowd}
+MODELS: dict[str, type[CrowdModel]] = {OscillatorCrowd.name: OscillatorCrowd,
+                                       BipedCrowd.name: BipedCrowd}
 
 
 def model_class(name: str) -> type[CrowdModel]:
@@ -15,5 +17,5 @@ def model_class(name: str) -> type[CrowdModel]:
         raise ValueError(f'unknown walker model {name!r}; known models: {known}') from None
 
 
-__all__ = ['COMMON_PARAMETERS', 'CrowdModel', 'CrowdReply', 'DeckSample', 'MODELS',
+__all__ = ['COMMON_PARAMETERS', 'BipedCrowd', 'CrowdModel', 'CrowdReply', 'DeckSample', 'MODELS',
            'OscillatorCrowd', 'model_class']

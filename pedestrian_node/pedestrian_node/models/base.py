@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -46,6 +46,11 @@ class CrowdReply:
     phase: np.ndarray
     continuous: np.ndarray
     impulsive: np.ndarray
+    #: walkers that completed a stride in this step, and their statistics (rows, in
+    #: ``topics.STRIDE_FIELDS`` order); None for a model without strides
+    strides: tuple[np.ndarray, np.ndarray] | None = None
+    #: walkers that fell in this step, with the reason
+    falls: list[tuple[int, str]] = field(default_factory=list)
 
 
 # Parameters every model has, whatever its dynamics.

@@ -51,6 +51,15 @@ def _float(text):
         raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
 
 
+def _treadmill(text):
+    try:
+        amplitude, frequency = (float(x) for x in text.split(','))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'takes AMPLITUDE_M,FREQUENCY_HZ, got {text!r}') \
+            from None
+    return amplitude, frequency
+
+
 def _add_run_options(p, sweep=False):
     p.add_argument('--scenario', type=Path, help='ROS 2 parameter YAML (see scenarios/)')
     if not sweep:
@@ -59,7 +68,18 @@ def _add_run_options(p, sweep=False):
                    help='walker nodes per host process K (default from the scenario: 1000)')
     p.add_argument('--duration', type=_float, help='simulated seconds')
     p.add_argument('--seed', type=_positive_int, help='random seed of the crowd')
-    p.add_argument('--model', help='walker model (oscillator)')
+    p.add_argument('--model', help='walker model: oscillator (Strogatz) or biped '
+                                   '(energy-optimal inverted-pendulum walkers)')
+    p.add_argument('--gait', help='biped: the gait to walk (a library name, e.g. planar, '
+                                  'bridge_n1000_d0.4, or a gait file)')
+    p.add_argument('--gait-mode', choices=['replay', 'synchronised'],
+                   help='biped: replay from each walker\'s own phase, or all in step at '
+                        'the gait\'s phase with the deck in the gait\'s state')
+    p.add_argument('--damping-scale', type=_float, help='multiplies the deck\'s damping')
+    p.add_argument('--stiffness-scale', type=_float, help='multiplies the deck\'s stiffness')
+    p.add_argument('--treadmill', type=_treadmill, metavar='A_M,F_HZ',
+                   help='the deck follows A sin(2 pi F t) exactly (amplitude m, frequency '
+                        'Hz), a shaking treadmill; 0,1 holds it still')
     p.add_argument('--domain-id', type=_positive_int,
                    help='ROS_DOMAIN_ID of the run (default: the environment\'s, else 0)')
     p.add_argument('--discovery-range', choices=['localhost', 'subnet'], default='localhost',
@@ -101,11 +121,19 @@ def _stamp():
 
 
 def load_scenario(args, pedestrians=None):
-    base = (scenario_mod.load(args.scenario) if args.scenario
-            else scenario_mod.load(SCENARIOS / 'default.yaml'))
+    # without a scenario: the default of the model asked for
+    default = SCENARIOS / ('biped.yaml' if args.model == 'biped' else 'default.yaml')
+    base = scenario_mod.load(args.scenario or default)
+    deck = {k: v for k, v in (('damping_scale', args.damping_scale),
+                              ('stiffness_scale', args.stiffness_scale)) if v is not None}
+    if args.treadmill is not None:
+        deck.update(motion='sine', motion_amplitude=args.treadmill[0],
+                    motion_frequency=args.treadmill[1])
+    walkers = {k: v for k, v in (('gait', args.gait), ('gait_mode', args.gait_mode))
+               if v is not None}
     return base.with_overrides(
         pedestrians=pedestrians, per_process=args.per_process, duration=args.duration,
-        seed=args.seed, model=args.model)
+        seed=args.seed, model=args.model, deck=deck, walkers=walkers)
 
 
 def _domain_id(args):

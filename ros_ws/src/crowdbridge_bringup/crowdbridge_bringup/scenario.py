@@ -41,6 +41,7 @@ import numpy as np
 import yaml
 
 from bridge_node.deck import DeckParameters
+from bridge_node.master import motion_from
 from bridge_node.parameters import BRIDGE_PARAMETERS, MIN_COUPLING_STEP
 from crowdbridge_protocol import topics
 from crowdbridge_protocol.parameters import ParameterError, check_all, few
@@ -55,7 +56,7 @@ class ScenarioError(ParameterError):
 
 
 #: /bridge keys a scenario sets (the rest of the bridge's table is written by ``run``)
-BRIDGE_KEYS = {k: float for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
+BRIDGE_KEYS = {k: spec.kind for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
 RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float}
 CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers'}
 ARRIVAL_KEYS = {'initial', 'batch', 'interval'}
@@ -96,6 +97,7 @@ class Scenario:
     walkers: dict = field(default_factory=dict)      # per-walker parameter specs
     source: str = '<defaults>'
     resolved: dict | None = None    # a resolved parameter file, run as it is
+
     def deck_parameters(self) -> DeckParameters:
         d = self.deck
         return DeckParameters.scaled(
@@ -107,9 +109,16 @@ class Scenario:
     def hosts(self) -> int:
         return math.ceil(self.pedestrians / self.per_process) if self.pedestrians else 0
 
-    def with_overrides(self, **kw) -> Scenario:
-        """The scenario with command-line values in place (None: keep)."""
+    def with_overrides(self, deck=None, walkers=None, **kw) -> Scenario:
+        """The scenario with command-line values in place (None: keep).
+
+        ``deck`` and ``walkers`` update /bridge parameters and walker specs.
+        """
         kw = {k: v for k, v in kw.items() if v is not None}
+        if deck:
+            kw['deck'] = {**self.deck, **deck}
+        if walkers:
+            kw['walkers'] = {**self.walkers, **walkers}
         if self.resolved is not None and kw:
             options = ', '.join('--' + k.replace('_', '-') for k in kw)
             raise ScenarioError(f'{self.source} is the resolved parameter file of a run: it runs '
@@ -187,7 +196,8 @@ def parse(doc, source='<scenario>') -> Scenario:
         if bad:
             raise ScenarioError(f'{source}: unknown parameter(s) in {name}: {few(sorted(bad))}; '
                                 f'known: {sorted(keys)}')
-    deck = {k: _number(v, f'{source}: /bridge {k}') for k, v in bridge.items()}
+    deck = {k: _value(BRIDGE_PARAMETERS[k], v, f'{source}: /bridge {k}')
+            for k, v in bridge.items()}
     kw = {k: _number(v, f'{source}: /** {k}', RUN_KEYS[k]) for k, v in run.items()}
     if 'model' in crowd:
         if not isinstance(crowd['model'], str):
@@ -244,6 +254,10 @@ def validate(s: Scenario) -> Scenario:
     if a.initial is not None:
         if a.initial < 0 or a.batch < 1 or not (a.interval >= 0 and math.isfinite(a.interval)):
             raise ScenarioError('arrival needs initial >= 0, batch >= 1 and interval >= 0 s')
+    try:
+        motion = motion_from(s.deck)
+    except ValueError as exc:
+        raise ScenarioError(f'{s.source}: {exc}') from None
     if s.resolved is not None:
         return s
     table = cls.all_parameters()
@@ -252,14 +266,48 @@ def validate(s: Scenario) -> Scenario:
     if bad:
         raise ScenarioError(f'{s.source}: unknown walker parameter(s) {few(sorted(bad))} for '
                             f'model {s.model!r}; known: {sorted(known)}')
-    walkers = {name: _checked_distribution(name, spec, s.source)
+    walkers = {name: _checked_distribution(name, spec, s.source, table[name])
                for name, spec in s.walkers.items()}
+    if s.model == 'biped':
+        _check_gait(walkers, motion, s.source)
     return replace(s, walkers=walkers)
 
 
-def _checked_distribution(name, spec, source):
+def _check_gait(walkers: dict, motion, source: str) -> None:
+    """The biped's gait and mode exist and fit the deck (read, not designed, here)."""
+    from pedestrian_node.gait.errors import GaitError
+    from pedestrian_node.models.biped import MODES, gait_solution
+    mode = walkers.get('gait_mode', 'replay')
+    if mode not in MODES:
+        raise ScenarioError(f'{source}: unknown gait_mode {mode!r}; known: {", ".join(MODES)}')
+    side = walkers.get('first_side', 'left')
+    if side not in ('left', 'right'):
+        raise ScenarioError(f'{source}: first_side must be left or right, got {side!r}')
+    name = walkers.get('gait', 'planar')
+    try:
+        sol = gait_solution(name)
+    except GaitError as exc:
+        raise ScenarioError(str(exc)) from None
+    if motion is not None and sol.structure.kind == 'bridge':
+        raise ScenarioError(f'{source}: gait {name!r} is a bridge gait (it moves the deck '
+                            'it walks on); a treadmill deck (motion: sine) takes ground or '
+                            'treadmill gaits')
+
+
+def _value(spec, value, where):
+    """A scenario value as its parameter's kind: a number, or a word."""
+    if spec.numeric:
+        return _number(value, where)
+    if not isinstance(value, str):
+        raise ScenarioError(f'{where} must be a word, got {value!r}')
+    return value
+
+
+def _checked_distribution(name, spec, source, parameter):
     """A walker parameter's value or distribution, checked; numbers as floats."""
     where = f'{source}: walkers.{name}'
+    if not parameter.numeric:
+        return _value(parameter, spec, where)
     if spec == 'deck':
         return spec
     if not isinstance(spec, dict):
@@ -344,7 +392,7 @@ def _draw(spec, rng, w0):
         if spec['distribution'] == 'normal':
             return float(mean + spec['std'] * rng.standard_normal())
         return float(rng.uniform(spec['low'], spec['high']))
-    return float(spec)
+    return spec if isinstance(spec, str) else float(spec)
 
 
 def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> dict:
@@ -361,7 +409,8 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
     hosts = [] if bridge_only else [walkers[i:i + s.per_process]
                                     for i in range(0, len(walkers), s.per_process)]
     recording = record_dir is not None
-    bridge = {k: float(v) for k, v in s.deck.items()}
+    bridge = {k: v if isinstance(v, str) else float(v) for k, v in s.deck.items()}
+    bridge.update(synchronised_deck(s, walkers))
     bridge.update({
         'coupling_step': s.coupling_step, 'duration': s.duration,
         'roster': [w['name'] for w in walkers],
@@ -389,6 +438,30 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
     if recording:
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {'output': str(record_dir)}}
     return params
+
+
+def synchronised_deck(s: Scenario, walkers: list[dict]) -> dict:
+    """Where the deck starts for a crowd walking a gait in step: the gait's own deck state.
+
+    For biped walkers in ``synchronised`` mode the deck starts where the gait
+    has it at the start of its stride (the lumped crowd's state, in the first
+    walker's leg lengths), or, on a treadmill deck, the sine starts at the
+    gait's phase.  Empty for anything else.
+    """
+    if s.model != 'biped' or not walkers or \
+            any(w['gait_mode'] != 'synchronised' for w in walkers):
+        return {}
+    from pedestrian_node.gait.biped import ZP, ZPD
+    from pedestrian_node.gait.units import G
+    from pedestrian_node.models.biped import gait_solution
+    from pedestrian_node.walker.cycle import from_solution
+    gait = from_solution(gait_solution(walkers[0]['gait']), walkers[0]['gait'])
+    zp, zpd = gait.start[ZP], gait.start[ZPD]
+    if s.deck.get('motion', 'free') == 'sine':
+        return {'motion_phase': math.atan2(math.sqrt(gait.platform[0]) * zp, zpd)
+                if gait.platform[0] > 0 else 0.0}
+    leg = walkers[0]['leg_length']
+    return {'initial_displacement': zp * leg, 'initial_velocity': zpd * math.sqrt(G * leg)}
 
 
 def _is_node_section(key) -> bool:

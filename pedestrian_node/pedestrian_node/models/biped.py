@@ -1,0 +1,119 @@
+"""Energy-optimal biped walkers (Joshi & Srinivasan's model), at the co-simulation's SI boundary.
+
+Each walker replays a precomputed optimal gait (a library name or a gait
+file) for its own body: the gaits are non-dimensional, so one gait serves
+every mass and leg length, each walker in its own units (mass ``m``, leg
+length ``l``, time ``sqrt(l/g)``).  This module only converts: the deck state
+in (m, m/s, m/s^2 -> leg lengths and the walker's speed and g units), the
+foot forces out (momentum in ``m sqrt(g l)`` per coupling step -> N).  The
+physics is :mod:`pedestrian_node.walker`.
+
+``gait_mode``:
+
+- ``replay``: walk ``gait`` from the walker's own ``initial_phase`` (stride
+  fraction, rad) with its ``first_side`` foot first; the feedback keeps it up;
+- ``synchronised``: every walker starts at the start of the gait's stride,
+  where the gait's own deck state is (``crowdbridge run`` starts the deck
+  there: the paper's lumped crowd, walked by individual nodes).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from crowdbridge_protocol.deck_motion import amplitude_and_phase
+from crowdbridge_protocol.parameters import ParameterSpec
+
+from ..gait import gaitfile, library
+from ..gait.errors import GaitError, GaitFileError
+from ..gait.units import G
+from ..walker import cycle, design
+from ..walker.crowd import WalkerCrowd
+from .base import CrowdModel, CrowdReply, DeckSample
+
+MODES = ('replay', 'synchronised')
+SIDES = ('left', 'right')
+_GAITS: dict[str, design.Controller] = {}
+
+
+def gait_solution(gait: str):
+    """The optimizer's solution of ``gait``: a library name or a gait file."""
+    try:
+        return library.load(gait) if gait in library.names() else gaitfile.load(gait)
+    except GaitFileError as exc:
+        raise GaitError(f'gait {gait!r} is neither a library gait ({", ".join(library.names())})'
+                        f' nor a gait file: {exc}') from None
+
+
+def controller(gait: str) -> design.Controller:
+    """The nominal gait ``gait`` (library name or gait file) and its feedback, built once."""
+    if gait not in _GAITS:
+        _GAITS[gait] = design.design(cycle.from_solution(gait_solution(gait), gait))
+    return _GAITS[gait]
+
+
+def first_side_sign(gait: cycle.NominalGait, side: str) -> float:
+    """+1 if ``side`` is the stance foot of the gait's own first step, else -1.
+
+    In the gait's first step the next foot lands at ``next_foot[1]`` (model z,
+    + left): a next foot to the right means the stance foot is the left one.
+    """
+    own = 'left' if gait.next_foot[1] <= 0.0 else 'right'
+    return 1.0 if side == own else -1.0
+
+
+class BipedCrowd(CrowdModel):
+    """Inverted-pendulum bipeds replaying optimal gaits with step-to-step feedback."""
+
+    name = 'biped'
+    parameters = (
+        ParameterSpec('leg_length', 'm', 0.95, 0.0, False, 'leg length l (hip to foot)'),
+        ParameterSpec('initial_phase', 'rad', 0.0, 0.0, True,
+                      'where in its stride the walker starts (replay mode), 0 .. 2 pi',
+                      maximum=2 * math.pi),
+        ParameterSpec('first_side', '', 'left', kind=str,
+                      description='stance foot of the first step: left or right'),
+        ParameterSpec('gait', '', 'planar', kind=str,
+                      description='library gait name or gait file (JSON) to replay'),
+        ParameterSpec('gait_mode', '', 'replay', kind=str,
+                      description='replay (own phase) or synchronised (the gait\'s phase)'),
+    )
+
+    def __init__(self, walkers, deck_natural_frequency):
+        super().__init__(walkers, deck_natural_frequency)
+        n = self.count
+        modes = [str(m) for m in walkers['gait_mode']]
+        for m in set(modes) - set(MODES):
+            raise GaitError(f'unknown gait_mode {m!r}; known: {", ".join(MODES)}')
+        sides = [str(x) for x in walkers['first_side']]
+        for x in set(sides) - set(SIDES):
+            raise GaitError(f'first_side must be left or right, got {x!r}')
+        names = [str(g) for g in walkers['gait']]
+        known = sorted(set(names))
+        controllers = [controller(g) for g in known]
+        index = np.array([known.index(g) for g in names], dtype=int)
+        sync = np.array([m == 'synchronised' for m in modes])
+        phase = np.where(sync, 0.0, np.asarray(walkers['initial_phase'], dtype=float))
+        side = np.array([1.0 if sync[i] else first_side_sign(controllers[index[i]].gait,
+                                                               sides[i]) for i in range(n)])
+        self.mass = np.asarray(walkers['mass'], dtype=float)
+        self.leg = np.asarray(walkers['leg_length'], dtype=float)
+        self.time_unit = np.sqrt(self.leg / G)
+        self.speed_unit = np.sqrt(G * self.leg)
+        self.crowd = WalkerCrowd(controllers, index, side, phase)
+        self.last = None
+
+    def step(self, deck: DeckSample, h: float, active: np.ndarray) -> CrowdReply:
+        _, psi = amplitude_and_phase(deck.position, deck.velocity, self.deck_natural_frequency)
+        result = self.crowd.advance(np.asarray(active, dtype=bool), h / self.time_unit,
+                                    deck.position / self.leg, deck.velocity / self.speed_unit,
+                                    np.full(self.count, deck.acceleration / G), float(psi))
+        to_newton = self.mass * self.speed_unit / h       # momentum per walker unit -> N
+        self.last = result
+        return CrowdReply(phase=result.phase, continuous=result.lateral_momentum * to_newton,
+                          impulsive=result.impulse * to_newton,
+                          strides=(result.strides.walkers, result.strides.values),
+                          falls=list(zip(result.fell.tolist(), result.fall_reasons,
+                                         strict=True)))

@@ -1,0 +1,359 @@
+"""Many biped walkers advanced together over coupling steps (non-dimensional, no ROS).
+
+Each walker lives in its own units (its mass, leg length and ``sqrt(l/g)``);
+the arrays hold one column per walker and the stance dynamics of
+:mod:`..gait.biped` run over all columns at once (CasADi's ``map``).  One
+coupling step ``[t_k, t_k + h)`` of :meth:`WalkerCrowd.advance`:
+
+1. **The deck it receives.**  The deck state at ``t_k`` replaces the walker's
+   own extrapolation; the stance leg is re-imposed against it: ``|r| = 1`` by
+   radial projection and zero leg-length rate by a correcting impulse along
+   the leg, reported to the bridge like any impulse.  Many heel-strikes in
+   the same instant then converge to the joint plastic collision with the
+   deck within a coupling step or two, without any walker knowing the
+   others or the deck's mass (the deck yields; the next deck state says by
+   how much).
+2. **Stance** with the deck's acceleration held over the step, 2 RK4
+   substeps, until the step clock reaches the step time ``T``.
+3. **The step-to-step transition at its exact time** inside the coupling
+   step (never on the 10 ms grid): the controller samples the state just
+   before push-off (:mod:`.design`), then push-off along the old leg, the
+   new foot placed in the deck frame (forward so that the new leg is exactly
+   1 long), plastic heel-strike against the deck velocity the walker knows.
+4. Stance for the rest of the coupling step.
+
+The answer is the lateral force on the deck: the continuous part from the
+change of the body's lateral momentum (gravity is vertical, so the leg
+alone changes it) less the impulses, and the impulses / h, separately.
+
+**Realised cost** per stride, from what the walker did: resting, the work
+of every impulse ``I (ldot_minus + ldot_plus) / 2`` weighted by the
+muscles' efficiencies, ``0.026 int F dt`` and the swing term of
+``docs/model.md`` §7.  A heel-strike's and a correction's ``ldot_plus`` is the
+true one, which the walker sees at the next coupling step (the deck has
+yielded by then): their work is booked then.  Push-off's is booked at once
+against the deck velocity the walker knows (the share of it that goes into
+the deck's yield, ``mu I^2 e_z^2 / 2``, is not seen by the walker).
+
+**Falls** (:data:`FALLS`): the leg would pull (``F < 0`` in stance, or a
+heel-strike would need a pulling impulse), the next foot cannot be placed
+(no forward position makes the leg 1 long), or the body leaves the envelope
+of walking: lower than :data:`MIN_HEIGHT` leg lengths, further than
+:data:`MAX_LEAN` sideways from the stance foot, or moving backwards.  A
+fallen walker steps off: it exerts no more force.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from crowdbridge_protocol import topics
+
+from ..gait import cost as metabolic
+from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, J, X, Y, Z
+from ..gait.biped import F as BIPED
+from .design import Controller
+
+SUBSTEPS = 2
+MIN_HEIGHT = 0.7     # leg lengths
+MAX_LEAN = 0.7       # leg lengths, body sideways of the stance foot
+MAX_FOOT_OFFSET = 0.4  # leg lengths: saturation of the lateral foot correction
+FALLS = ('leg_pull', 'foot_placement', 'envelope')
+#: statistics of a completed stride, in this order (msgs_doc: /crowd/strides)
+STRIDE_FIELDS = topics.STRIDE_FIELDS
+
+
+@dataclass
+class Strides:
+    """Strides completed in one coupling step: walker indices and their statistics."""
+
+    walkers: np.ndarray              # indices into the crowd
+    values: np.ndarray               # len(walkers) x len(STRIDE_FIELDS), non-dimensional
+
+
+@dataclass
+class StepResult:
+    """One coupling step of the crowd (non-dimensional, per walker in its own units)."""
+
+    lateral_momentum: np.ndarray     # continuous part of the momentum given to the deck
+    impulse: np.ndarray              # impulsive part (lateral, on the deck)
+    phase: np.ndarray                # stride phase at the end of the step, rad
+    strides: Strides
+    fell: np.ndarray                 # indices of walkers that fell in this step
+    fall_reasons: list
+
+
+def _mapped(n):
+    s = ca.SX.sym('s', NX)
+    foot = ca.SX.sym('foot', 2)
+    zpdd = ca.SX.sym('zpdd')
+    dt = ca.SX.sym('dt')
+    return (BIPED['rk4_prescribed'].map(n), BIPED['force_prescribed'].map(n),
+            (s, foot, zpdd, dt))
+
+
+class WalkerCrowd:
+    """The state of ``n`` walkers, each replaying a nominal gait with its controller."""
+
+    def __init__(self, controllers: list[Controller], gait_index: np.ndarray,
+                 first_side: np.ndarray, initial_phase: np.ndarray):
+        n = len(gait_index)
+        self.n = n
+        self.controllers = controllers
+        self.gait_index = np.asarray(gait_index, dtype=int)
+        g = [controllers[i].gait for i in self.gait_index]
+        self.step_time = np.array([x.step_time for x in g])
+        self.push_off = np.array([x.push_off for x in g])
+        self.next_foot = np.array([x.next_foot for x in g]).T          # 2 x n
+        self.moving_deck = np.array([x.moving_deck for x in g])
+        # gains padded to 6 states (a still-ground gait has no deck gains)
+        self.gains = np.zeros((n, 2, 6))
+        self.fixed_point = np.zeros((n, 6))
+        for i, c in enumerate(controllers[j] for j in self.gait_index):
+            k = c.gains.shape[1]
+            self.gains[i, :, :k] = c.gains
+            self.fixed_point[i, :k] = c.fixed_point
+        self.first_side = np.where(np.asarray(first_side) < 0, -1.0, 1.0)
+        self.initial_phase = np.mod(np.asarray(initial_phase, dtype=float), 2 * math.pi)
+        self.s = np.zeros((NX, n))
+        self.foot = np.zeros((2, n))
+        self.swing_from = np.zeros((2, n))     # where the swinging foot left the deck
+        self.sigma = np.ones(n)
+        self.tau = np.zeros(n)
+        self.started = np.zeros(n, dtype=bool)
+        self.fallen = np.zeros(n, dtype=bool)
+        self.fall_reason = [''] * n
+        # deferred impulse work: impulse and its ldot_minus, booked at the next step
+        self.pending_impulse = np.zeros(n)
+        self.pending_ldot = np.zeros(n)
+        # the stride under way
+        self.stride_open = np.zeros(n, dtype=bool)
+        self.stride_t = np.zeros(n)
+        self.stride_x = np.zeros(n)
+        self.stride_j = np.zeros(n)
+        self.work_pos = np.zeros(n)
+        self.work_neg = np.zeros(n)
+        self.swing = np.zeros(n)
+        self.clock = np.zeros(n)               # walker time since joining
+        self._rk4, self._force, _ = _mapped(n)
+
+    # -- starting ---------------------------------------------------------------
+    def start(self, idx, zp, zpd):
+        """Put walkers ``idx`` on their gait at their initial phase, on the deck state given."""
+        from .cycle import full_state, integrate_stance, mirrored
+        for i in np.atleast_1d(idx):
+            gait = self.controllers[self.gait_index[i]].gait
+            frac = self.initial_phase[i] / (2 * math.pi)
+            second = frac >= 0.5
+            t0 = (frac - 0.5 if second else frac) * gait.stride_time
+            s = np.concatenate([gait.start, [0.0, 0.0]])
+            s = integrate_stance(s, np.zeros(2), gait.platform, t0, intervals=max(2, int(
+                60 * t0 / gait.step_time)))
+            x = mirrored(s, np.zeros(2), 1.0, False)
+            sigma = self.first_side[i] * (-1.0 if second else 1.0)
+            self.s[:, i] = full_state(*x, zp=sigma * zp[i], zpd=sigma * zpd[i], sigma=sigma)
+            self.foot[:, i] = 0.0
+            self.swing_from[:, i] = [-gait.next_foot[0], sigma * gait.next_foot[1]]
+            self.sigma[i] = sigma
+            self.tau[i] = t0
+            self.started[i] = True
+            self.stride_open[i] = False
+
+    # -- one coupling step ------------------------------------------------------
+    def advance(self, active, h, zp, zpd, zpdd, deck_phase) -> StepResult:
+        """Advance the ``active`` walkers by ``h`` (each its own units) on the deck given.
+
+        ``zp, zpd, zpdd``: the deck's displacement, velocity and acceleration at
+        the start of the step, in each walker's units; ``deck_phase``: its phase
+        (rad), for the stride statistics.
+        """
+        n = self.n
+        live = active & ~self.fallen
+        joining = live & ~self.started
+        if joining.any():
+            self.start(np.flatnonzero(joining), zp, zpd)
+        s = self.s
+        impulse_z = np.zeros(n)                 # lateral impulses on the body this step
+        strides_w, strides_v = [], []
+        fell = []
+
+        # 1. the deck received; the stance leg re-imposed against it
+        s[ZP, live] = zp[live]
+        s[ZPD, live] = zpd[live]
+        vz0 = s[VZ].copy()
+        e, ldot = self._leg(live)
+        self._book(live, self.pending_impulse, self.pending_ldot, ldot)
+        self.pending_impulse[live] = 0.0
+        r_len = np.linalg.norm(self._r(live), axis=0)
+        idx = np.flatnonzero(live)
+        s[X, idx] = self.foot[0, idx] + (s[X, idx] - self.foot[0, idx]) / r_len
+        s[Y, idx] = s[Y, idx] / r_len
+        lat = self.foot[1, idx] + s[ZP, idx]
+        s[Z, idx] = lat + (s[Z, idx] - lat) / r_len
+        correction = -ldot[idx]
+        s[VX:ZP, idx] += correction * e[:, idx]
+        impulse_z[idx] += correction * e[2, idx]
+        self.pending_impulse[idx] = correction
+        self.pending_ldot[idx] = ldot[idx]
+
+        # 2. stance up to the transition (or the end of the coupling step)
+        to_event = np.maximum(self.step_time - self.tau, 0.0)
+        event = live & (to_event < h)
+        dt1 = np.where(event, to_event, h) * live
+        self._stance(dt1, zpdd)
+
+        # 3. the transitions, at their exact time
+        ev = np.flatnonzero(event)
+        if ev.size:
+            reasons = self._transition(ev, impulse_z, strides_w, strides_v, deck_phase)
+            for i, why in reasons:
+                fell.append(i)
+                self.fall_reason[i] = why
+
+        # 4. the rest of the coupling step
+        dt2 = np.where(event & ~self.fallen, h - to_event, 0.0)
+        if ev.size:
+            self._stance(dt2, zpdd)
+        self.tau = np.where(event, dt2, self.tau + np.where(live, h, 0.0))
+        self.clock += np.where(live, h, 0.0)
+
+        # falls in stance: the leg would pull, or the body left the envelope
+        still = live & ~self.fallen
+        force = np.asarray(self._force(s, self.foot, zpdd.reshape(1, -1))).ravel()
+        r = self._r(np.ones(n, dtype=bool))
+        pull = still & (force < 0.0)
+        out = still & ~pull & ((s[Y] < MIN_HEIGHT) | (np.abs(r[2]) > MAX_LEAN) | (s[VX] <= 0.0))
+        for mask, why in ((pull, 'leg_pull'), (out, 'envelope')):
+            for i in np.flatnonzero(mask):
+                self.fallen[i] = True
+                self.fall_reason[i] = why
+                fell.append(i)
+
+        # on the deck: minus the body's lateral momentum change, less the impulses
+        continuous = -np.where(live, (s[VZ] - vz0) - impulse_z, 0.0)
+        impulsive = -np.where(live, impulse_z, 0.0)
+        gone = self.fallen & live
+        continuous[gone] = 0.0
+        impulsive[gone] = 0.0
+        phase = np.mod((self.tau + np.where(self.sigma == self.first_side, 0.0,
+                                            self.step_time)) / (2 * self.step_time), 1.0)
+        strides = Strides(np.array(strides_w, dtype=int),
+                          np.array(strides_v).reshape(-1, len(STRIDE_FIELDS)))
+        return StepResult(continuous, impulsive, 2 * math.pi * phase, strides,
+                          np.array(sorted(set(fell)), dtype=int),
+                          [self.fall_reason[i] for i in sorted(set(fell))])
+
+    # -- pieces -------------------------------------------------------------------
+    def _r(self, mask):
+        s, f = self.s, self.foot
+        return np.where(mask, np.array([s[X] - f[0], s[Y], s[Z] - f[1] - s[ZP]]), 0.0) + \
+            np.where(mask, 0.0, np.array([[0.0], [1.0], [0.0]]))
+
+    def _leg(self, mask):
+        """Unit leg vector and leg-length rate (relative to the deck) of every walker."""
+        s = self.s
+        r = self._r(mask)
+        e = r / np.linalg.norm(r, axis=0)
+        v_rel = np.array([s[VX], s[VY], s[VZ] - s[ZPD]])
+        return e, np.where(mask, np.sum(v_rel * e, axis=0), 0.0)
+
+    def _book(self, mask, impulse, ldot_minus, ldot_plus):
+        """Book the work of impulses ``I (ldot_minus + ldot_plus) / 2`` by sign."""
+        w = np.where(mask, impulse * (ldot_minus + ldot_plus) / 2, 0.0)
+        self.work_pos += np.maximum(w, 0.0)
+        self.work_neg += np.minimum(w, 0.0)
+
+    def _stance(self, dt, zpdd):
+        sub = (dt / SUBSTEPS).reshape(1, -1)
+        acc = zpdd.reshape(1, -1)
+        s = self.s
+        for _ in range(SUBSTEPS):
+            s = np.asarray(self._rk4(s, self.foot, acc, sub))
+        frozen = self.fallen | (dt == 0.0)
+        self.s = np.where(frozen, self.s, s)
+
+    def _transition(self, ev, impulse_z, strides_w, strides_v, deck_phase):
+        """Controller, push-off, foot placement, heel-strike for walkers ``ev``."""
+        s = self.s
+        falls = []
+        sig = self.sigma[ev]
+        foot = self.foot[:, ev]
+        # the controller: mirrored state just before push-off
+        rx = s[X, ev] - foot[0]
+        rz = sig * (s[Z, ev] - foot[1] - s[ZP, ev])
+        vx = s[VX, ev]
+        vz = sig * (s[VZ, ev] - s[ZPD, ev])
+        deck = np.where(self.moving_deck[ev], 1.0, 0.0)
+        x = np.array([rx, rz, vx, vz, deck * sig * s[ZP, ev], deck * sig * s[ZPD, ev]]).T
+        du = -np.einsum('nij,nj->ni', self.gains[ev], x - self.fixed_point[ev])
+        push = np.maximum(self.push_off[ev] + du[:, 0], 0.0)
+        lateral = self.next_foot[1, ev] + np.clip(du[:, 1], -MAX_FOOT_OFFSET, MAX_FOOT_OFFSET)
+        # push-off along the old leg
+        mask = np.zeros(self.n, dtype=bool)
+        mask[ev] = True
+        e, ldot_minus = self._leg(mask)
+        s[VX:ZP, ev] += push * e[:, ev]
+        impulse_z[ev] += push * e[2, ev]
+        _, ldot_plus = self._leg(mask)
+        w = push * (ldot_minus[ev] + ldot_plus[ev]) / 2
+        self.work_pos[ev] += np.maximum(w, 0.0)
+        self.work_neg[ev] += np.minimum(w, 0.0)
+        # the new foot, in the deck frame
+        zf = foot[1] + sig * lateral
+        rz_new = s[Z, ev] - zf - s[ZP, ev]
+        reach = 1.0 - s[Y, ev] ** 2 - rz_new ** 2
+        ok = reach >= 0.0
+        xf = s[X, ev] + np.sqrt(np.where(ok, reach, 0.0))
+        new_foot = np.array([xf, zf])
+        step = np.linalg.norm(new_foot - self.swing_from[:, ev], axis=0)
+        self.swing[ev] += metabolic.swing(1.0, 1.0) * (step / self.step_time[ev]) ** 2
+        self.swing_from[:, ev] = foot
+        self.foot[:, ev] = new_foot
+        # plastic heel-strike against the deck velocity the walker knows
+        e, ldot = self._leg(mask)
+        heel = -ldot[ev]
+        pull = ok & (heel < 0.0)
+        heel = np.maximum(heel, 0.0)
+        s[VX:ZP, ev] += heel * e[:, ev]
+        impulse_z[ev] += heel * e[2, ev]
+        self.pending_impulse[ev] += heel       # booked when the true ldot_plus is seen
+        self.pending_ldot[ev] = ldot[ev]
+        self.sigma[ev] = -sig
+        for j, i in enumerate(ev):
+            if not ok[j]:
+                falls.append((i, 'foot_placement'))
+            elif pull[j]:
+                falls.append((i, 'leg_pull'))
+        for i, _ in falls:
+            self.fallen[i] = True
+        # a stride ends at every heel-strike onto the walker's first side
+        done = ev[(self.sigma[ev] == self.first_side[ev]) & ~self.fallen[ev]]
+        t_now = self.clock[done] + self.step_time[done] - self.tau[done]
+        for i, t in zip(done, t_now, strict=True):
+            if self.stride_open[i]:
+                strides_w.append(i)
+                strides_v.append(self._stride_stats(i, t, deck_phase))
+            self.stride_open[i] = True
+            self.stride_t[i] = t
+            self.stride_x[i] = s[X, i]
+            self.stride_j[i] = s[J, i]
+            self.work_pos[i] = self.work_neg[i] = self.swing[i] = 0.0
+        return falls
+
+    def _stride_stats(self, i, t, deck_phase):
+        s = self.s
+        stride_time = t - self.stride_t[i]
+        length = s[X, i] - self.stride_x[i]
+        terms = {'resting': metabolic.resting(stride_time),
+                 'stance_work': metabolic.stance_work(self.work_pos[i], self.work_neg[i]),
+                 'stance_force': metabolic.stance_force(s[J, i] - self.stride_j[i]),
+                 'swing': self.swing[i]}
+        width = abs(self.foot[1, i] - self.swing_from[1, i])
+        cot = sum(terms.values()) / length
+        return [stride_time, length, width, cot, *(v / length for v in terms.values()),
+                deck_phase]
+

@@ -1,0 +1,131 @@
+"""Step-to-step feedback around a nominal gait, designed on the gait's own model.
+
+Open-loop replay of an inverted-pendulum optimum diverges (step-map
+eigenvalues ~5 for the planar gait).  A walker corrects each step at one
+instant, **just before push-off**, acting at once on two controls: the
+push-off impulse and the lateral placement of the next foot (the step time
+stays the gait's).  The controller is designed here:
+
+1. the *step map* ``x_{k+1} = P(x_k, u_k)`` from one pre-push-off state to the
+   next, in mirrored coordinates (:mod:`.cycle`), is the optimizer's own
+   model (:mod:`..gait.biped`) with the gait's platform ``(k, b, mu)``: still
+   ground, the shaken treadmill, or the lumped crowd on the bridge, whose
+   deck state is then part of ``x`` (a crowd in step that ignored the deck
+   it moves makes the deck mode unstable);
+2. its fixed point with the nominal controls is found by Newton's method
+   (the design model's RK4 mesh is not the optimizer's, so the fixed point
+   moves by ~1e-6);
+3. ``P`` is linearised by central differences and the gains ``K`` are the
+   discrete LQR with ``Q = I``, ``R = I``, on the system discounted by
+   ``0.98`` per step (a treadmill's deck is an undamped oscillator the walker
+   cannot change: its modes sit on the unit circle, where the undiscounted
+   Riccati equation has no stabilising solution).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ..gait.biped import ZP, X, Y, Z
+from ..gait.biped import F as BIPED
+from ..gait.errors import GaitError
+from .cycle import NominalGait, full_state, integrate_stance, mirrored
+
+DISCOUNT = 0.98
+EPS = 1e-6
+
+
+@dataclass(frozen=True)
+class Controller:
+    """Feedback around a nominal gait: ``u = u* - K (x - x*)``, ``u = (push-off, foot offset)``."""
+
+    gait: NominalGait
+    fixed_point: np.ndarray      # x* (mirrored pre-push-off state)
+    gains: np.ndarray            # K, 2 x len(x*)
+    open_loop: np.ndarray        # eigenvalues of the linearised step map
+    closed_loop: np.ndarray      # eigenvalues with the feedback
+
+    @property
+    def moving_deck(self) -> bool:
+        return self.gait.moving_deck
+
+
+def place_foot(s, foot_z):
+    """Forward foot position that makes the new leg exactly 1 long (None: cannot reach)."""
+    rz = s[Z] - foot_z - s[ZP]
+    reach = 1.0 - s[Y] ** 2 - rz ** 2
+    if reach < 0.0:
+        return None
+    return s[X] + math.sqrt(reach)
+
+
+def transition(s, foot, gait: NominalGait, push_off, lateral, sigma, platform):
+    """Push-off, new foot, plastic heel-strike (design model): state and the new foot."""
+    s, _ = BIPED['impulse'](s, foot, platform, push_off)
+    s = np.asarray(s).ravel()
+    zf = foot[1] + sigma * lateral
+    xf = place_foot(s, zf)
+    if xf is None:
+        raise GaitError('the next foot cannot be placed')
+    new_foot = np.array([xf, zf])
+    hs = float(BIPED['heel_strike'](s, new_foot, platform))
+    s, _ = BIPED['impulse'](s, new_foot, platform, hs)
+    return np.asarray(s).ravel(), new_foot
+
+
+def step_map(gait: NominalGait, x, u):
+    """The next pre-push-off mirrored state from ``x`` with controls ``u`` (deviations)."""
+    deck = x[4:6] if gait.moving_deck else (0.0, 0.0)
+    s = full_state(*x[:4], *deck)
+    foot = np.zeros(2)
+    s, new_foot = transition(s, foot, gait, gait.push_off + u[0], gait.next_foot[1] + u[1],
+                             1.0, gait.platform)
+    s[8:] = 0.0
+    s = integrate_stance(s, new_foot, gait.platform, gait.step_time)
+    return mirrored(s, new_foot, -1.0, gait.moving_deck)
+
+
+def nominal_pre_push_off(gait: NominalGait) -> np.ndarray:
+    """The gait's own pre-push-off state (integrated from its start)."""
+    s = np.concatenate([gait.start, [0.0, 0.0]])
+    s = integrate_stance(s, np.zeros(2), gait.platform, gait.step_time)
+    return mirrored(s, np.zeros(2), 1.0, gait.moving_deck)
+
+
+def jacobians(gait, x, u):
+    n, m = len(x), len(u)
+    a, b = np.zeros((n, n)), np.zeros((n, m))
+    for j in range(n):
+        d = np.zeros(n)
+        d[j] = EPS
+        a[:, j] = (step_map(gait, x + d, u) - step_map(gait, x - d, u)) / (2 * EPS)
+    for j in range(m):
+        d = np.zeros(m)
+        d[j] = EPS
+        b[:, j] = (step_map(gait, x, u + d) - step_map(gait, x, u - d)) / (2 * EPS)
+    return a, b
+
+
+def design(gait: NominalGait) -> Controller:
+    """Fixed point, linearised step map and LQR gains of ``gait``."""
+    x = nominal_pre_push_off(gait)
+    u0 = np.zeros(2)
+    # Newton on x = P(x, 0).  A prescribed deck (treadmill: mu = 0) moves as it
+    # moves whatever the walker does: only the body's coordinates are solved for.
+    free = slice(0, 4) if gait.platform[2] == 0.0 else slice(0, len(x))
+    for _ in range(8):
+        r = step_map(gait, x, u0) - x
+        if np.abs(r).max() < 1e-11:
+            break
+        a, _ = jacobians(gait, x, u0)
+        x[free] -= np.linalg.solve(a[free, free] - np.eye(len(x))[free, free], r[free])
+    a, b = jacobians(gait, x, u0)
+    ad, bd = DISCOUNT * a, DISCOUNT * b
+    q, r = np.eye(len(x)), np.eye(2)
+    p = scipy.linalg.solve_discrete_are(ad, bd, q, r)
+    k = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
+    return Controller(gait, x, k, np.linalg.eigvals(a), np.linalg.eigvals(a - b @ k))
