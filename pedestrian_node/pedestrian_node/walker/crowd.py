@@ -110,6 +110,7 @@ class WalkerCrowd:
         self.push_off = np.array([x.push_off for x in g])
         self.next_foot = np.array([x.next_foot for x in g]).T          # 2 x n
         self.moving_deck = np.array([x.moving_deck for x in g])
+        self.deck_mu = np.array([x.platform[2] for x in g])
         # gains padded to 6 states (a still-ground gait has no deck gains)
         self.gains = np.zeros((n, 2, 6))
         self.fixed_point = np.zeros((n, 6))
@@ -188,8 +189,8 @@ class WalkerCrowd:
         e, ldot = self._leg(live)
         self._book(live, self.pending_impulse, self.pending_ldot, ldot)
         self.pending_impulse[live] = 0.0
-        r_len = np.linalg.norm(self._r(live), axis=0)
         idx = np.flatnonzero(live)
+        r_len = np.linalg.norm(self._r(live), axis=0)[idx]
         s[X, idx] = self.foot[0, idx] + (s[X, idx] - self.foot[0, idx]) / r_len
         s[Y, idx] = s[Y, idx] / r_len
         lat = self.foot[1, idx] + s[ZP, idx]
@@ -274,7 +275,7 @@ class WalkerCrowd:
         for _ in range(SUBSTEPS):
             s = np.asarray(self._rk4(s, self.foot, acc, sub))
         frozen = self.fallen | (dt == 0.0)
-        self.s = np.where(frozen, self.s, s)
+        self.s[:] = np.where(frozen, self.s, s)      # in place: callers hold self.s
 
     def _transition(self, ev, impulse_z, strides_w, strides_v, deck_phase):
         """Controller, push-off, foot placement, heel-strike for walkers ``ev``."""
@@ -299,7 +300,11 @@ class WalkerCrowd:
         s[VX:ZP, ev] += push * e[:, ev]
         impulse_z[ev] += push * e[2, ev]
         _, ldot_plus = self._leg(mask)
-        w = push * (ldot_minus[ev] + ldot_plus[ev]) / 2
+        # the deck yields to the push too (velocity -mu I e_z), which the walker sees only
+        # at the next deck state, with its foot gone: that share of the work is booked
+        # from the gait's own crowd-to-deck mass ratio mu (0 off a bridge gait)
+        yield_rate = self.deck_mu[ev] * push * e[2, ev] ** 2
+        w = push * (ldot_minus[ev] + ldot_plus[ev] + yield_rate) / 2
         self.work_pos[ev] += np.maximum(w, 0.0)
         self.work_neg[ev] += np.minimum(w, 0.0)
         # the new foot, in the deck frame

@@ -10,14 +10,16 @@ over DDS.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
-from bridge_node.master import DeckMaster, roster_from
+from bridge_node.master import DeckMaster, motion_from, roster_from
 from crowdbridge_protocol import topics
 from pedestrian_node.crowd_host import CrowdHost
 from pedestrian_node.models import model_class
 
-from .scenario import Scenario, sample_crowd
+from .scenario import Scenario, resolve, sample_crowd
 
 
 def crowd_hosts(s: Scenario, walkers: list[dict], h_ns: int) -> list[CrowdHost]:
@@ -33,23 +35,33 @@ def crowd_hosts(s: Scenario, walkers: list[dict], h_ns: int) -> list[CrowdHost]:
     return hosts
 
 
-def simulate(s: Scenario, initial_displacement: float | None = None):
-    """Deck states ``(t, y, v, a)`` at the start of every step, and R per step."""
+@dataclass
+class ReferenceRun:
+    """What an in-process run produced (the recording's content, as arrays)."""
+
+    deck: np.ndarray          # (steps, 4): t, y, v, a at the start of every step (SI)
+    order: np.ndarray         # order parameter R of the walkers' phases per step
+    strides: list = field(default_factory=list)   # (t, walker, statistics) per stride
+    falls: list = field(default_factory=list)     # (t, walker, reason)
+
+
+def run(s: Scenario, initial_displacement: float | None = None) -> ReferenceRun:
+    """One co-simulation of ``s`` in this process: a DeckMaster and its CrowdHosts."""
     walkers = sample_crowd(s)
+    params = resolve(s, None)['/bridge']['ros__parameters']
     h_ns = topics.to_ns(s.coupling_step)
-    y0 = s.deck.get('initial_displacement', 0.0) if initial_displacement is None \
+    y0 = params.get('initial_displacement', 0.0) if initial_displacement is None \
         else initial_displacement
     master = DeckMaster(s.deck_parameters(), h_ns, round(s.duration / (h_ns * 1e-9)),
                         roster_from([w['name'] for w in walkers],
                                     [w['join_time'] for w in walkers],
                                     [w['leave_time'] for w in walkers]),
-                        y0, s.deck.get('initial_velocity', 0.0))
+                        y0, params.get('initial_velocity', 0.0), motion_from(params))
     hosts = crowd_hosts(s, walkers, h_ns)
-    out = np.zeros((master.steps, 4))
-    order = np.full(master.steps, np.nan)
+    out = ReferenceRun(np.zeros((master.steps, 4)), np.full(master.steps, np.nan))
     while not master.done:
         deck, _ = master.begin_step()
-        out[master.step] = (deck.time, deck.position, deck.velocity, deck.acceleration)
+        out.deck[master.step] = (deck.time, deck.position, deck.velocity, deck.acceleration)
         phases = []
         for i, host in enumerate(hosts):
             reply = host.step(deck)
@@ -57,7 +69,15 @@ def simulate(s: Scenario, initial_displacement: float | None = None):
                 slots = master.roster.slots(reply.names, cache_key=topics.host_name(i))
                 master.answer(slots, reply.t_ns, reply.continuous, reply.impulsive)
                 phases.append(reply.phase)
+                out.strides += [(deck.time, name, row) for name, row in reply.strides]
+                out.falls += [(deck.time, name, why) for name, why in reply.falls]
         if phases:
-            order[master.step] = abs(np.mean(np.exp(1j * np.concatenate(phases))))
+            out.order[master.step] = abs(np.mean(np.exp(1j * np.concatenate(phases))))
         master.complete_step()
-    return out, order
+    return out
+
+
+def simulate(s: Scenario, initial_displacement: float | None = None):
+    """Deck states ``(t, y, v, a)`` at the start of every step, and R per step."""
+    result = run(s, initial_displacement)
+    return result.deck, result.order
