@@ -17,13 +17,18 @@ acceleration depends on that force, so the two are solved together:
 
 The platform is ``(k, b, mu)`` (:data:`PLATFORM`): stiffness and damping per
 unit platform mass and the inverse platform mass per pedestrian (see
-:class:`.units.Platform`).  Everything is a CasADi expression, so the same
-functions run numerically (a test, a walker) and symbolically (the optimizer).
+:class:`.units.Platform`).  Every function is written once and runs on CasADi
+symbols (the optimizer builds its NLP from them and the numeric
+:data:`F` functions) and on numpy arrays, one column per walker (the
+co-simulation's walkers advance a whole crowd in one call): the few array
+operations go through :func:`vertcat`, :func:`dot` and :func:`norm`, which
+pick CasADi's or numpy's.
 """
 
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 STATE = ('x', 'y', 'z', 'vx', 'vy', 'vz', 'zp', 'zpd', 'J', 'D')
 NX = len(STATE)
@@ -31,6 +36,30 @@ X, Y, Z, VX, VY, VZ, ZP, ZPD, J, D = range(NX)
 #: the state a step starts from (the integrals J and D start at 0)
 STEP_START = STATE[:J]
 PLATFORM = ('k', 'b', 'mu')
+
+
+def _symbolic(*xs) -> bool:
+    return any(isinstance(x, (ca.SX, ca.MX, ca.DM)) for x in xs)
+
+
+def vertcat(*xs):
+    """Stack scalars and vectors into one column vector (numpy: rows, one column per walker)."""
+    if _symbolic(*xs):
+        return ca.vertcat(*xs)
+    rows = [x if isinstance(x, np.ndarray) else np.asarray(x, dtype=float) for x in xs]
+    width = max((r.shape[-1] for r in rows if r.ndim), default=1)
+    return np.concatenate([r if r.ndim == 2 else r[None] if r.ndim else np.full((1, width), r)
+                           for r in rows], axis=0)
+
+
+def dot(a, b):
+    """Inner product of two column vectors (numpy: per column)."""
+    return ca.dot(a, b) if _symbolic(a, b) else np.sum(a * b, axis=0)
+
+
+def norm(a):
+    """Euclidean norm of a column vector (numpy: per column)."""
+    return ca.norm_2(a) if _symbolic(a) else np.sqrt(np.sum(a * a, axis=0))
 
 
 def platform_constants(platform):
@@ -43,8 +72,8 @@ def leg(s, foot):
 
     ``foot = (xf, zf)`` in the platform frame; the foot moves with the platform.
     """
-    r = ca.vertcat(s[X] - foot[0], s[Y], s[Z] - foot[1] - s[ZP])
-    v_rel = ca.vertcat(s[VX], s[VY], s[VZ] - s[ZPD])
+    r = vertcat(s[X] - foot[0], s[Y], s[Z] - foot[1] - s[ZP])
+    v_rel = vertcat(s[VX], s[VY], s[VZ] - s[ZPD])
     return r, v_rel
 
 
@@ -70,7 +99,7 @@ def constraint_force(s, foot, free, mu):
     walker cannot move it).
     """
     r, v_rel = leg(s, foot)
-    force = (s[Y] - ca.dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
+    force = (s[Y] - dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
     return force, free - mu * force * r[2]
 
 
@@ -82,8 +111,8 @@ def leg_force(s, foot, platform):
 
 def _rhs(s, foot, force, zpdd):
     r, _ = leg(s, foot)
-    acc = force * r / ca.norm_2(r) - ca.vertcat(0, 1, 0)
-    return ca.vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
+    acc = force * r / norm(r) - vertcat(0, 1, 0)
+    return vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
 
 
 def stance_rhs(s, foot, platform):
@@ -106,7 +135,7 @@ def prescribed_stance_rhs(s, foot, deck_acceleration):
 
 def leg_length_rate(s, foot):
     r, v_rel = leg(s, foot)
-    return ca.dot(v_rel, r) / ca.norm_2(r)
+    return dot(v_rel, r) / norm(r)
 
 
 def impulse(s, foot, platform, magnitude):
@@ -118,10 +147,10 @@ def impulse(s, foot, platform, magnitude):
     """
     _, _, mu = platform_constants(platform)
     r, _ = leg(s, foot)
-    e = r / ca.norm_2(r)
+    e = r / norm(r)
     before = leg_length_rate(s, foot)
-    after_s = ca.vertcat(s[X:VX], s[VX:ZP] + magnitude * e, s[ZP],
-                         s[ZPD] - mu * magnitude * e[2], s[J:])
+    after_s = vertcat(s[X:VX], s[VX:ZP] + magnitude * e, s[ZP],
+                      s[ZPD] - mu * magnitude * e[2], s[J:])
     after = leg_length_rate(after_s, foot)
     return after_s, magnitude * (before + after) / 2
 
@@ -130,7 +159,7 @@ def heel_strike_impulse(s, foot, platform):
     """Plastic heel-strike: the impulse that makes the new leg's length rate zero."""
     _, _, mu = platform_constants(platform)
     r, _ = leg(s, foot)
-    e_z = r[2] / ca.norm_2(r)
+    e_z = r[2] / norm(r)
     return -leg_length_rate(s, foot) / (1 + mu * e_z ** 2)
 
 

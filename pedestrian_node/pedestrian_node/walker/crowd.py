@@ -2,7 +2,8 @@
 
 Each walker lives in its own units (its mass, leg length and ``sqrt(l/g)``);
 the arrays hold one column per walker and the stance dynamics of
-:mod:`..gait.biped` run over all columns at once (CasADi's ``map``).  One
+:mod:`..gait.biped` -- the optimizer's own functions, evaluated on numpy
+arrays -- run over all columns at once.  One
 coupling step ``[t_k, t_k + h)`` of :meth:`WalkerCrowd.advance`:
 
 1. **The deck it receives.**  The deck state at ``t_k`` replaces the walker's
@@ -13,8 +14,9 @@ coupling step ``[t_k, t_k + h)`` of :meth:`WalkerCrowd.advance`:
    deck within a coupling step or two, without any walker knowing the
    others or the deck's mass (the deck yields; the next deck state says by
    how much).
-2. **Stance** with the deck's acceleration held over the step, 2 RK4
-   substeps, until the step clock reaches the step time ``T``.
+2. **Stance** with the deck's acceleration held over the step (one RK4
+   step: the coupling step is 0.03 of the walker's time unit), until the
+   step clock reaches the step time ``T``.
 3. **The step-to-step transition at its exact time** inside the coupling
    step (never on the 10 ms grid): the controller samples the state just
    before push-off (:mod:`.design`), then push-off along the old leg, the
@@ -48,17 +50,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from crowdbridge_protocol import topics
 
+from ..gait import biped
 from ..gait import cost as metabolic
 from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, J, X, Y, Z
-from ..gait.biped import F as BIPED
 from .design import Controller
 
-SUBSTEPS = 2
+SUBSTEPS = 1
 MIN_HEIGHT = 0.7     # leg lengths
 MAX_LEAN = 0.7       # leg lengths, body sideways of the stance foot
 MAX_FOOT_OFFSET = 0.4  # leg lengths: saturation of the lateral foot correction
@@ -85,15 +86,6 @@ class StepResult:
     strides: Strides
     fell: np.ndarray                 # indices of walkers that fell in this step
     fall_reasons: list
-
-
-def _mapped(n):
-    s = ca.SX.sym('s', NX)
-    foot = ca.SX.sym('foot', 2)
-    zpdd = ca.SX.sym('zpdd')
-    dt = ca.SX.sym('dt')
-    return (BIPED['rk4_prescribed'].map(n), BIPED['force_prescribed'].map(n),
-            (s, foot, zpdd, dt))
 
 
 class WalkerCrowd:
@@ -140,29 +132,41 @@ class WalkerCrowd:
         self.work_neg = np.zeros(n)
         self.swing = np.zeros(n)
         self.clock = np.zeros(n)               # walker time since joining
-        self._rk4, self._force, _ = _mapped(n)
 
     # -- starting ---------------------------------------------------------------
     def start(self, idx, zp, zpd):
-        """Put walkers ``idx`` on their gait at their initial phase, on the deck state given."""
-        from .cycle import full_state, integrate_stance, mirrored
-        for i in np.atleast_1d(idx):
-            gait = self.controllers[self.gait_index[i]].gait
-            frac = self.initial_phase[i] / (2 * math.pi)
+        """Put walkers ``idx`` on their gait at their initial phase, on the deck state given.
+
+        The body's state relative to its stance foot is the gait's at that point of
+        its stride (mirrored for the second step, and for a walker whose first
+        foot is the other one); the deck is the deck it finds.
+        """
+        from .cycle import sampled_step
+        idx = np.atleast_1d(idx)
+        for g in np.unique(self.gait_index[idx]):
+            group = idx[self.gait_index[idx] == g]
+            gait = self.controllers[g].gait
+            t_grid, states = sampled_step(gait)
+            frac = self.initial_phase[group] / (2 * np.pi)
             second = frac >= 0.5
-            t0 = (frac - 0.5 if second else frac) * gait.stride_time
-            s = np.concatenate([gait.start, [0.0, 0.0]])
-            s = integrate_stance(s, np.zeros(2), gait.platform, t0, intervals=max(2, int(
-                60 * t0 / gait.step_time)))
-            x = mirrored(s, np.zeros(2), 1.0, False)
-            sigma = self.first_side[i] * (-1.0 if second else 1.0)
-            self.s[:, i] = full_state(*x, zp=sigma * zp[i], zpd=sigma * zpd[i], sigma=sigma)
-            self.foot[:, i] = 0.0
-            self.swing_from[:, i] = [-gait.next_foot[0], sigma * gait.next_foot[1]]
-            self.sigma[i] = sigma
-            self.tau[i] = t0
-            self.started[i] = True
-            self.stride_open[i] = False
+            t0 = (frac - np.where(second, 0.5, 0.0)) * gait.stride_time
+            body = np.array([np.interp(t0, t_grid, row) for row in states])
+            sigma = self.first_side[group] * np.where(second, -1.0, 1.0)
+            rz = body[Z] - body[ZP]                   # relative to the foot at the origin
+            vz = body[VZ] - body[ZPD]
+            s = np.zeros((NX, group.size))
+            s[X], s[Y], s[VX], s[VY] = body[X], body[Y], body[VX], body[VY]
+            s[ZP], s[ZPD] = zp[group], zpd[group]
+            s[Z] = s[ZP] + sigma * rz
+            s[VZ] = s[ZPD] + sigma * vz
+            self.s[:, group] = s
+            self.foot[:, group] = 0.0
+            self.swing_from[0, group] = -gait.next_foot[0]
+            self.swing_from[1, group] = sigma * gait.next_foot[1]
+            self.sigma[group] = sigma
+            self.tau[group] = t0
+        self.started[idx] = True
+        self.stride_open[idx] = False
 
     # -- one coupling step ------------------------------------------------------
     def advance(self, active, h, zp, zpd, zpdd, deck_phase) -> StepResult:
@@ -218,13 +222,13 @@ class WalkerCrowd:
         # 4. the rest of the coupling step
         dt2 = np.where(event & ~self.fallen, h - to_event, 0.0)
         if ev.size:
-            self._stance(dt2, zpdd)
+            self._stance(dt2, zpdd, ev)
         self.tau = np.where(event, dt2, self.tau + np.where(live, h, 0.0))
         self.clock += np.where(live, h, 0.0)
 
         # falls in stance: the leg would pull, or the body left the envelope
         still = live & ~self.fallen
-        force = np.asarray(self._force(s, self.foot, zpdd.reshape(1, -1))).ravel()
+        force, _ = biped.constraint_force(s, self.foot, zpdd, 0.0)
         r = self._r(np.ones(n, dtype=bool))
         pull = still & (force < 0.0)
         out = still & ~pull & ((s[Y] < MIN_HEIGHT) | (np.abs(r[2]) > MAX_LEAN) | (s[VX] <= 0.0))
@@ -250,17 +254,16 @@ class WalkerCrowd:
 
     # -- pieces -------------------------------------------------------------------
     def _r(self, mask):
-        s, f = self.s, self.foot
-        return np.where(mask, np.array([s[X] - f[0], s[Y], s[Z] - f[1] - s[ZP]]), 0.0) + \
-            np.where(mask, 0.0, np.array([[0.0], [1.0], [0.0]]))
+        """Leg vectors; walkers outside ``mask`` get a unit vertical one (no division by 0)."""
+        r, _ = biped.leg(self.s, self.foot)
+        return np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))
 
     def _leg(self, mask):
         """Unit leg vector and leg-length rate (relative to the deck) of every walker."""
-        s = self.s
         r = self._r(mask)
-        e = r / np.linalg.norm(r, axis=0)
-        v_rel = np.array([s[VX], s[VY], s[VZ] - s[ZPD]])
-        return e, np.where(mask, np.sum(v_rel * e, axis=0), 0.0)
+        _, v_rel = biped.leg(self.s, self.foot)
+        e = r / biped.norm(r)
+        return e, np.where(mask, biped.dot(v_rel, e), 0.0)
 
     def _book(self, mask, impulse, ldot_minus, ldot_plus):
         """Book the work of impulses ``I (ldot_minus + ldot_plus) / 2`` by sign."""
@@ -268,14 +271,15 @@ class WalkerCrowd:
         self.work_pos += np.maximum(w, 0.0)
         self.work_neg += np.minimum(w, 0.0)
 
-    def _stance(self, dt, zpdd):
-        sub = (dt / SUBSTEPS).reshape(1, -1)
-        acc = zpdd.reshape(1, -1)
-        s = self.s
+    def _stance(self, dt, zpdd, idx=None):
+        """Stance over ``dt`` (per walker), the deck acceleration held; ``idx``: only these."""
+        if idx is None:
+            idx = slice(None)
+        s, foot, acc, sub = self.s[:, idx], self.foot[:, idx], zpdd[idx], dt[idx] / SUBSTEPS
         for _ in range(SUBSTEPS):
-            s = np.asarray(self._rk4(s, self.foot, acc, sub))
-        frozen = self.fallen | (dt == 0.0)
-        self.s[:] = np.where(frozen, self.s, s)      # in place: callers hold self.s
+            s = biped.prescribed_stance_step(s, foot, acc, sub)
+        frozen = self.fallen[idx] | (dt[idx] == 0.0)
+        self.s[:, idx] = np.where(frozen, self.s[:, idx], s)   # in place: callers hold self.s
 
     def _transition(self, ev, impulse_z, strides_w, strides_v, deck_phase):
         """Controller, push-off, foot placement, heel-strike for walkers ``ev``."""

@@ -130,3 +130,24 @@ def integrate_stance(s, foot, platform, duration, intervals=DESIGN_INTERVALS):
     for _ in range(intervals):
         s = np.asarray(BIPED['rk4'](s, foot, platform, dt)).ravel()
     return s
+
+
+_SAMPLES: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def sampled_step(gait: NominalGait, samples: int = 600) -> tuple[np.ndarray, np.ndarray]:
+    """The canonical step on a fine time grid: ``(t, states)``, states one column per time.
+
+    Walkers that start part-way through a step start from this (interpolated),
+    built once per gait with the design model.
+    """
+    key = f'{gait.name}:{samples}'
+    if key not in _SAMPLES:
+        dt = gait.step_time / samples
+        s = np.concatenate([gait.start, [0.0, 0.0]])
+        out = [s]
+        for _ in range(samples):
+            s = np.asarray(BIPED['rk4'](s, np.zeros(2), gait.platform, dt)).ravel()
+            out.append(s)
+        _SAMPLES[key] = (np.linspace(0.0, gait.step_time, samples + 1), np.array(out).T)
+    return _SAMPLES[key]
