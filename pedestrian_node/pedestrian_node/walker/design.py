@@ -115,8 +115,11 @@ def design(gait: NominalGait) -> Controller:
     x = nominal_pre_push_off(gait)
     u0 = np.zeros(2)
     # Newton on x = P(x, 0).  A prescribed deck (treadmill: mu = 0) moves as it
-    # moves whatever the walker does: only the body's coordinates are solved for.
-    free = slice(0, 4) if gait.platform[2] == 0.0 else slice(0, len(x))
+    # moves whatever the walker does, and an undamped deck (b = 0) has a periodic
+    # motion of every amplitude (the fixed point is not isolated in the deck's
+    # coordinates): there only the body's coordinates are solved for.
+    k, b, mu = gait.platform
+    free = slice(0, 4) if mu == 0.0 or b == 0.0 else slice(0, len(x))
     for _ in range(8):
         r = step_map(gait, x, u0) - x
         if np.abs(r).max() < 1e-11:
