@@ -172,18 +172,20 @@ def cmd_run(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import load_run, plot, summarize
+    from .report import load_run, plot, summarize, walker_table, write_csv
     run = load_run(args.directory)
     summary = summarize(run)
     out = args.out or args.directory
     out.mkdir(parents=True, exist_ok=True)
     (out / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    if run.strides or run.falls:
+        write_csv(walker_table(run), out / 'walkers.csv')
     png = plot(run, out / 'report.png', title=f'{args.directory.name}: {run.walkers} walkers')
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
-            if k != 'lost':
+            if k not in ('lost', 'fall_reasons'):
                 print(f'{k:>26}: {v:.6g}' if isinstance(v, float) else f'{k:>26}: {v}')
         print(f'{"plot":>26}: {png}')
     return EXIT_OK

@@ -38,6 +38,12 @@ class RunData:
     lost: list[str] = field(default_factory=list)
     coupling_step: float = float('nan')
     finished: bool = False
+    #: biped walkers: completed strides (t, walker, statistics in topics.STRIDE_FIELDS order)
+    strides: list = field(default_factory=list)
+    #: biped walkers that fell: walker -> (t, reason, deck amplitude m)
+    falls: dict = field(default_factory=dict)
+    #: each walker's parameters, from the run's resolved scenario.yaml (if there)
+    bodies: dict = field(default_factory=dict)
 
 
 def load_run(directory: str | Path) -> RunData:
@@ -49,6 +55,8 @@ def load_run(directory: str | Path) -> RunData:
     t, pos, vel, acc = [], [], [], []
     phases: dict[int, list[np.ndarray]] = {}
     lost: list[str] = []
+    strides: list = []
+    falls: dict = {}
     info = {}
     finished = False
     try:
@@ -64,11 +72,20 @@ def load_run(directory: str | Path) -> RunData:
                 elif conn.topic == topics.FOOT_FORCES.name:
                     batch = batch_from_message(msg)
                     phases.setdefault(batch.stamp_ns, []).append(batch.phase)
+                elif conn.topic == topics.STRIDES.name:
+                    t_s = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) * 1e-9
+                    table = np.array([p.positions for p in msg.points]).T
+                    strides += [(t_s, name, row) for name, row in zip(msg.joint_names, table,
+                                                                       strict=True)]
                 elif conn.topic == topics.EVENTS.name:
                     for s in msg.status:
                         values = {kv.key: kv.value for kv in s.values}
                         if s.message == topics.EVENT_LOST:
                             lost.append(s.name.rsplit('/', 1)[-1])
+                        elif s.message == topics.EVENT_FELL:
+                            falls[s.name.rsplit('/', 1)[-1]] = (
+                                float(values['time']), values['reason'],
+                                float(values['deck_amplitude_m']))
                         elif s.message == topics.EVENT_STARTED:
                             info = values
                         elif s.message == topics.EVENT_FINISHED:
@@ -92,7 +109,54 @@ def load_run(directory: str | Path) -> RunData:
         natural_frequency=float(info.get('deck_natural_frequency_rad_s', 'nan')),
         walkers=int(info.get('walkers', 0)),
         lost=lost, coupling_step=float(info.get('coupling_step_s', 'nan')),
-        finished=finished)
+        finished=finished, strides=strides, falls=falls, bodies=_bodies(directory))
+
+
+def _bodies(directory: Path) -> dict:
+    """Every walker's parameters from the run's resolved parameter file, if it is there."""
+    import yaml
+    path = directory / 'scenario.yaml'
+    if not path.exists():
+        return {}
+    try:
+        doc = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError:
+        return {}
+    return {k.rsplit('/', 1)[-1]: v.get('ros__parameters', {}) for k, v in doc.items()
+            if isinstance(k, str) and k.startswith('/crowd/ped_') and isinstance(v, dict)}
+
+
+def walker_table(run: RunData, steady_fraction: float = 0.25) -> list[dict]:
+    """One row per walker: body, gait, realised cost over the steady state, fall (SI)."""
+    from pedestrian_node.gait.units import G
+    start = run.t[0] + (1.0 - steady_fraction) * (run.t[-1] - run.t[0]) if run.t.size else 0.0
+    by_walker: dict[str, list] = {}
+    for t, name, row in run.strides:
+        by_walker.setdefault(name, []).append((t, row))
+    names = sorted(set(by_walker) | set(run.falls) | set(run.bodies))
+    i_cot = topics.STRIDE_FIELDS.index('cost_of_transport')
+    i_time = topics.STRIDE_FIELDS.index('stride_time')
+    i_width = topics.STRIDE_FIELDS.index('step_width')
+    rows = []
+    for name in names:
+        body = run.bodies.get(name, {})
+        leg = float(body.get('leg_length', 'nan'))
+        unit = math.sqrt(leg / G) if math.isfinite(leg) else float('nan')
+        steady = [r for t, r in by_walker.get(name, []) if t >= start]
+        fell = run.falls.get(name)
+        rows.append({
+            'walker': name, 'mass_kg': body.get('mass'), 'leg_length_m': body.get('leg_length'),
+            'gait': body.get('gait'), 'gait_mode': body.get('gait_mode'),
+            'strides': len(by_walker.get(name, [])), 'steady_strides': len(steady),
+            'cost_of_transport': float(np.mean([r[i_cot] for r in steady])) if steady
+            else float('nan'),
+            'stride_frequency_hz': float(np.mean([1.0 / (r[i_time] * unit) for r in steady]))
+            if steady else float('nan'),
+            'step_width_m': float(np.mean([r[i_width] * leg for r in steady])) if steady
+            else float('nan'),
+            'fell_at_s': fell[0] if fell else None, 'fall_reason': fell[1] if fell else None,
+            'deck_amplitude_at_fall_m': fell[2] if fell else None})
+    return rows
 
 
 def summarize(run: RunData, steady_fraction: float = 0.25) -> dict:
@@ -111,7 +175,10 @@ def summarize(run: RunData, steady_fraction: float = 0.25) -> dict:
         'pedestrians': run.walkers,
         'duration_s': duration,
         'steps_recorded': int(run.t.size),
-        'deck_amplitude_m': float(np.mean(env[steady])),
+        # the deck's actual amplitude: half its peak-to-peak in the steady state; the
+        # envelope sqrt(y^2 + (y'/w0)^2) is that only while it sways at w0
+        'deck_amplitude_m': float(np.ptp(run.position[steady]) / 2),
+        'deck_envelope_m': float(np.mean(env[steady])),
         'deck_peak_m': float(np.max(np.abs(run.position))),
         'dominant_frequency_hz': analysis.dominant_frequency(run.t[steady], run.position[steady]),
         'deck_natural_frequency_hz': w0 / (2 * math.pi),
@@ -121,6 +188,24 @@ def summarize(run: RunData, steady_fraction: float = 0.25) -> dict:
         'lost': run.lost,
         'finished': run.finished,
         'steady_state': f'last {steady_fraction:.0%} of the run',
+    } | (_biped_summary(run, steady_fraction) if (run.strides or run.falls) else {})
+
+
+def _biped_summary(run: RunData, steady_fraction: float) -> dict:
+    """Realised gait of biped walkers: cost of transport, stride frequency, width, falls."""
+    rows = walker_table(run, steady_fraction)
+    walking = [r for r in rows if math.isfinite(r['cost_of_transport'])]
+    cot = np.array([r['cost_of_transport'] for r in walking])
+    return {
+        'walkers_fallen': len(run.falls),
+        'fall_reasons': {why: sum(1 for f in run.falls.values() if f[1] == why)
+                         for why in sorted({f[1] for f in run.falls.values()})},
+        'cost_of_transport': float(cot.mean()) if cot.size else float('nan'),
+        'cost_of_transport_spread': float(cot.std()) if cot.size else float('nan'),
+        'stride_frequency_hz': float(np.nanmean([r['stride_frequency_hz'] for r in walking]))
+        if walking else float('nan'),
+        'step_width_m': float(np.nanmean([r['step_width_m'] for r in walking]))
+        if walking else float('nan'),
     }
 
 
@@ -131,8 +216,9 @@ def plot(run: RunData, path: Path, title: str = '') -> Path:
     import matplotlib.pyplot as plt
     w0 = run.natural_frequency if math.isfinite(run.natural_frequency) else 1.0
     env = analysis.envelope(run.position, run.velocity, w0)
-    fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True,
-                             gridspec_kw={'height_ratios': [2, 1, 1]})
+    panels = 4 if run.strides else 3
+    fig, axes = plt.subplots(panels, 1, figsize=(9, 7.5 + 2 * (panels - 3)), sharex=True,
+                             gridspec_kw={'height_ratios': [2] + [1] * (panels - 1)})
     ax = axes[0]
     ax.plot(run.t, run.position * 1e3, lw=0.4, color='0.55', label='displacement y')
     ax.plot(run.t, env * 1e3, lw=1.3, color='C3', label='envelope A')
@@ -144,10 +230,34 @@ def plot(run: RunData, path: Path, title: str = '') -> Path:
     axes[1].set_ylim(0, 1)
     axes[2].step(run.crowd_t, run.crowd_size, where='post', color='C2')
     axes[2].set_ylabel('walkers on deck')
-    axes[2].set_xlabel('simulation time [s]')
+    for t_fall, _, _ in run.falls.values():
+        axes[2].axvline(t_fall, color='C3', lw=0.5, alpha=0.5)
+    if run.strides:
+        i = topics.STRIDE_FIELDS.index('cost_of_transport')
+        t = np.array([x[0] for x in run.strides])
+        cot = np.array([x[2][i] for x in run.strides])
+        axes[3].plot(t, cot, ',', color='0.4', alpha=0.5, label='each stride')
+        edges = np.linspace(run.t[0], run.t[-1], 41)
+        k = np.digitize(t, edges)
+        centres = [(edges[j - 1] + edges[j]) / 2 for j in sorted(set(k))]
+        axes[3].plot(centres, [np.mean(cot[k == j]) for j in sorted(set(k))], color='C1',
+                     lw=1.5, label='mean')
+        axes[3].set_ylabel('cost of transport')
+        axes[3].legend(loc='upper right', fontsize=8)
+    axes[-1].set_xlabel('simulation time [s]')
     for a in axes:
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    return path
+
+
+def write_csv(rows: list[dict], path: Path) -> Path:
+    """Rows of dicts as CSV (the keys of the first row as columns)."""
+    import csv
+    with path.open('w', newline='') as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ['walker'])
+        w.writeheader()
+        w.writerows(rows)
     return path

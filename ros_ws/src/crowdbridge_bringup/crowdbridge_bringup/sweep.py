@@ -70,13 +70,14 @@ def sweep(scenarios: list[Scenario], out: Path, domain_id=None, discovery_range=
         summary = summarize(load_run(result.record_dir))
         rows.append({'pedestrians': s.pedestrians,
                      'deck_amplitude_m': summary['deck_amplitude_m'],
+                     'deck_envelope_m': summary['deck_envelope_m'],
                      'deck_peak_m': summary['deck_peak_m'],
                      'order_parameter': summary['order_parameter'],
                      'dominant_frequency_hz': summary['dominant_frequency_hz'],
                      'real_time_factor': result.summary.get('real_time_factor')})
     nc = analytic_critical_size(scenarios[0])
     onset = analysis.onset_crowd_size([r['pedestrians'] for r in rows],
-                                      [r['deck_amplitude_m'] for r in rows],
+                                      [r['deck_envelope_m'] for r in rows],
                                       [r['order_parameter'] for r in rows])
     write_table(rows, out / 'sweep.csv')
     (out / 'sweep.json').write_text(json.dumps(
