@@ -47,11 +47,23 @@ def gait_solution(gait: str):
                         f' nor a gait file: {exc}') from None
 
 
-def controller(gait: str) -> design.Controller:
-    """The nominal gait ``gait`` (library name or gait file) and its feedback, built once."""
-    if gait not in _GAITS:
-        _GAITS[gait] = design.design(cycle.from_solution(gait_solution(gait), gait))
-    return _GAITS[gait]
+#: grid of the deck's sway frequency (non-dim) that fixed-ground gaits are designed for
+SWAY_GRID = 0.02
+
+
+def controller(gait: str, sway: float | None = None) -> design.Controller:
+    """The nominal gait ``gait`` (library name or gait file) and its feedback, built once.
+
+    ``sway``: for a fixed-ground gait, the deck's sway frequency (non-dim, on
+    :data:`SWAY_GRID`) that the feedback carries a feed-forward for.
+    """
+    key = gait if sway is None else f'{gait}@{sway:.4f}'
+    if key not in _GAITS:
+        nominal = cycle.from_solution(gait_solution(gait), gait)
+        if sway is not None and nominal.kind == 'ground':
+            nominal = design.on_swaying_deck(nominal, sway)
+        _GAITS[key] = design.design(nominal)
+    return _GAITS[key]
 
 
 def first_side_sign(gait: cycle.NominalGait, side: str) -> float:
@@ -81,27 +93,31 @@ class BipedCrowd(CrowdModel):
                       description='replay (own phase) or synchronised (the gait\'s phase)'),
     )
 
-    def __init__(self, walkers, deck_natural_frequency):
+    def __init__(self, walkers, deck_natural_frequency, deck_sway_frequency=None):
         super().__init__(walkers, deck_natural_frequency)
         n = self.count
+        sway_si = deck_sway_frequency or deck_natural_frequency     # rad/s
         modes = [str(m) for m in walkers['gait_mode']]
         for m in set(modes) - set(MODES):
             raise GaitError(f'unknown gait_mode {m!r}; known: {", ".join(MODES)}')
         sides = [str(x) for x in walkers['first_side']]
         for x in set(sides) - set(SIDES):
             raise GaitError(f'first_side must be left or right, got {x!r}')
-        names = [str(g) for g in walkers['gait']]
-        known = sorted(set(names))
-        controllers = [controller(g) for g in known]
-        index = np.array([known.index(g) for g in names], dtype=int)
-        sync = np.array([m == 'synchronised' for m in modes])
-        phase = np.where(sync, 0.0, np.asarray(walkers['initial_phase'], dtype=float))
-        side = np.array([1.0 if sync[i] else first_side_sign(controllers[index[i]].gait,
-                                                               sides[i]) for i in range(n)])
         self.mass = np.asarray(walkers['mass'], dtype=float)
         self.leg = np.asarray(walkers['leg_length'], dtype=float)
         self.time_unit = np.sqrt(self.leg / G)
         self.speed_unit = np.sqrt(G * self.leg)
+        # each walker's feedback: its gait's, with a feed-forward for the deck's sway at
+        # the walker's own non-dimensional sway frequency (fixed-ground gaits)
+        sway = np.round(sway_si * self.time_unit / SWAY_GRID) * SWAY_GRID
+        keys = [(str(g), float(w)) for g, w in zip(walkers['gait'], sway, strict=True)]
+        known = sorted(set(keys))
+        controllers = [controller(g, w) for g, w in known]
+        index = np.array([known.index(k) for k in keys], dtype=int)
+        sync = np.array([m == 'synchronised' for m in modes])
+        phase = np.where(sync, 0.0, np.asarray(walkers['initial_phase'], dtype=float))
+        side = np.array([1.0 if sync[i] else first_side_sign(controllers[index[i]].gait,
+                                                               sides[i]) for i in range(n)])
         self.crowd = WalkerCrowd(controllers, index, side, phase)
         self.last = None
 

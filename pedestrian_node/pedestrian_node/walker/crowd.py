@@ -137,9 +137,15 @@ class WalkerCrowd:
     def start(self, idx, zp, zpd):
         """Put walkers ``idx`` on their gait at their initial phase, on the deck state given.
 
-        The body's state relative to its stance foot is the gait's at that point of
-        its stride (mirrored for the second step, and for a walker whose first
-        foot is the other one); the deck is the deck it finds.
+        **Start rule.**  The body's position relative to its stance foot and its
+        velocity are the gait's at that point of its stride (mirrored for the
+        second step, and for a walker whose first foot is the other one), the
+        velocity inertial: a walker steps onto a swaying deck with the lateral
+        velocity its gait has (on fixed ground, the one it walked up with), not
+        carried along by the deck.  The deck is the deck it finds; the first
+        coupling step re-imposes the leg against it.  (Started with the deck's
+        velocity added, most walkers fell within four steps on a 70 mm sway at
+        1 Hz; this way none did.)
         """
         from .cycle import sampled_step
         idx = np.atleast_1d(idx)
@@ -153,12 +159,13 @@ class WalkerCrowd:
             body = np.array([np.interp(t0, t_grid, row) for row in states])
             sigma = self.first_side[group] * np.where(second, -1.0, 1.0)
             rz = body[Z] - body[ZP]                   # relative to the foot at the origin
-            vz = body[VZ] - body[ZPD]
             s = np.zeros((NX, group.size))
             s[X], s[Y], s[VX], s[VY] = body[X], body[Y], body[VX], body[VY]
             s[ZP], s[ZPD] = zp[group], zpd[group]
             s[Z] = s[ZP] + sigma * rz
-            s[VZ] = s[ZPD] + sigma * vz
+            # the body's own (inertial) velocity of the gait at that point: a walker steps
+            # on from where its gait would carry it, not carried along by the deck
+            s[VZ] = sigma * body[VZ]
             self.s[:, group] = s
             self.foot[:, group] = 0.0
             self.swing_from[0, group] = -gait.next_foot[0]

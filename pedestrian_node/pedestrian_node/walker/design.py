@@ -25,7 +25,7 @@ stays the gait's).  The controller is designed here:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
@@ -108,6 +108,21 @@ def jacobians(gait, x, u):
         d[j] = EPS
         b[:, j] = (step_map(gait, x, u + d) - step_map(gait, x, u - d)) / (2 * EPS)
     return a, b
+
+
+def on_swaying_deck(gait: NominalGait, angular_frequency: float) -> NominalGait:
+    """A fixed-ground gait walked on a deck that sways at ``angular_frequency`` (non-dim).
+
+    The design model then carries the deck as a known oscillator at that
+    frequency (a treadmill of zero nominal amplitude): the gait is the same,
+    and the controller gains a feed-forward on the deck's displacement and
+    velocity.  Without it, a walker balancing on the body state alone falls
+    on a deck swaying by ~10 mm at 1-1.5 Hz.
+    """
+    if gait.kind != 'ground':
+        raise GaitError(f'{gait.name}: only a fixed-ground gait is re-designed for a sway')
+    return replace(gait, name=f'{gait.name}@{angular_frequency:.4f}', kind='treadmill',
+                   platform=np.array([angular_frequency ** 2, 0.0, 0.0]))
 
 
 def design(gait: NominalGait) -> Controller:
