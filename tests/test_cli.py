@@ -182,3 +182,46 @@ def test_figure_replot_recomputes_the_reported_critical_crowd_sizes(tmp_path):
     assert (tmp_path / 'figure_3ab.png').stat().st_size > 20_000
     r = run_crowdbridge('figure', '3cd', '--out', tmp_path, '--replot', timeout=60)
     assert r.returncode == 2 and 'run the sweep first' in r.stderr
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--gait', 'moonwalk'], "gait 'moonwalk' is neither a library gait"),
+    (['--treadmill=-0.01,1'], 'motion_amplitude must be >= 0 m'),
+    (['--treadmill', '0.01,0'], 'motion_frequency must be > 0 Hz'),
+    (['--treadmill', '0.01'], 'takes AMPLITUDE_M,FREQUENCY_HZ'),
+    (['--treadmill', '0.05,1', '--gait', 'bridge_n1000_d0.4'], 'is a bridge gait'),
+    (['--damping-scale', '-1'], 'damping_scale must be >= 0'),
+])
+def test_bad_biped_runs(tmp_path, args, message):
+    out = tmp_path / 'run'
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', '2', *args, '--record', out,
+                        '--no-progress', timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('text, message', [
+    ('/crowd: {ros__parameters: {model: biped, walkers: {leg_length: 0.0}}}',
+     'leg_length must be > 0 m'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {mass: -70.0}}}', 'mass must be > 0 kg'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {gait_mode: dance}}}',
+     "unknown gait_mode 'dance'"),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {gait: 7}}}', 'must be a word'),
+])
+def test_bad_biped_scenarios(tmp_path, text, message):
+    sc = write_scenario(tmp_path / 'bad.yaml', text + '\n')
+    out = tmp_path / 'run'
+    r = run_crowdbridge('run', '--scenario', sc, '--record', out, '--no-progress', timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
+    assert not out.exists()
+
+
+def test_a_gait_file_that_is_not_one_is_refused(tmp_path):
+    junk = tmp_path / 'gait.json'
+    junk.write_text('{"format": "something-else"}')
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', '2', '--gait', junk,
+                        '--record', tmp_path / 'run', '--no-progress', timeout=60)
+    assert r.returncode == 2 and 'not a crowdbridge-gait file' in r.stderr, r.stderr
+    assert r.stderr.count('\n') == 1 and not (tmp_path / 'run').exists()

@@ -74,7 +74,8 @@ class HostNode(Node):
         self.walker_nodes = [WalkerNode(n, model_cls, context=self.context) for n in names]
         values = {name: np.array([w.values[name] for w in self.walker_nodes])
                   for name in model_cls.all_parameters()}
-        self.crowd = CrowdHost(names, model_cls(values, p['deck_natural_frequency']),
+        model = model_cls(values, p['deck_natural_frequency'], p['deck_sway_frequency'] or None)
+        self.crowd = CrowdHost(names, model,
                                values['join_time'], values['leave_time'],
                                topics.to_ns(p['coupling_step']))
 

@@ -12,6 +12,10 @@ HOST_PARAMETERS = table(
     P('coupling_step', 's', 0.01, 1e-6, True, 'coupling step h (from /**)', scenario=False),
     P('deck_natural_frequency', 'rad/s', None, 0.0, False,
       "the deck's natural angular frequency", scenario=False),
+    P('deck_sway_frequency', 'rad/s', 0.0, 0.0, True,
+      'the frequency the deck sways at if not its natural one (a treadmill motion; '
+      '0: the natural frequency): biped walkers on fixed-ground gaits design their '
+      'feed-forward for it', scenario=False),
     P('expected_force_subscribers', '1', 1, 0.0, True,
       'readers of /crowd/foot_forces to wait for before the first reply (bridge, recorder)',
       kind=int, scenario=False),

@@ -71,11 +71,17 @@ class CrowdModel(ABC):
     #: model-specific per-walker parameters
     parameters: ClassVar[tuple[ParameterSpec, ...]]
 
-    def __init__(self, walkers: dict[str, np.ndarray], deck_natural_frequency: float):
-        """``walkers`` maps each parameter name to an array, one entry per walker."""
+    def __init__(self, walkers: dict[str, np.ndarray], deck_natural_frequency: float,
+                 deck_sway_frequency: float | None = None):
+        """``walkers`` maps each parameter name to an array, one entry per walker.
+
+        ``deck_sway_frequency`` (rad/s): the frequency the deck is expected to sway
+        at, if not its natural frequency (a prescribed treadmill motion).
+        """
         self.count = len(next(iter(walkers.values()))) if walkers else 0
         self.walkers = walkers
         self.deck_natural_frequency = float(deck_natural_frequency)
+        self.deck_sway_frequency = float(deck_sway_frequency or deck_natural_frequency)
 
     @classmethod
     def all_parameters(cls) -> dict[str, ParameterSpec]:

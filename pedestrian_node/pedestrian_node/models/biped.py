@@ -94,9 +94,9 @@ class BipedCrowd(CrowdModel):
     )
 
     def __init__(self, walkers, deck_natural_frequency, deck_sway_frequency=None):
-        super().__init__(walkers, deck_natural_frequency)
+        super().__init__(walkers, deck_natural_frequency, deck_sway_frequency)
         n = self.count
-        sway_si = deck_sway_frequency or deck_natural_frequency     # rad/s
+        sway_si = self.deck_sway_frequency     # rad/s
         modes = [str(m) for m in walkers['gait_mode']]
         for m in set(modes) - set(MODES):
             raise GaitError(f'unknown gait_mode {m!r}; known: {", ".join(MODES)}')

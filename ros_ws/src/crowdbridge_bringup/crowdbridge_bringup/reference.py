@@ -19,18 +19,19 @@ from crowdbridge_protocol import topics
 from pedestrian_node.crowd_host import CrowdHost
 from pedestrian_node.models import model_class
 
-from .scenario import Scenario, resolve, sample_crowd
+from .scenario import Scenario, deck_sway_frequency, resolve, sample_crowd
 
 
 def crowd_hosts(s: Scenario, walkers: list[dict], h_ns: int) -> list[CrowdHost]:
     """The scenario's walkers, ``per_process`` to a host, as the launcher groups them."""
     cls = model_class(s.model)
     w0 = s.deck_parameters().natural_frequency
+    sway = deck_sway_frequency(s)
     hosts = []
     for start in range(0, len(walkers), s.per_process):
         group = walkers[start:start + s.per_process]
         values = {name: np.array([w[name] for w in group]) for name in cls.all_parameters()}
-        hosts.append(CrowdHost([w['name'] for w in group], cls(values, w0),
+        hosts.append(CrowdHost([w['name'] for w in group], cls(values, w0, sway or None),
                                values['join_time'], values['leave_time'], h_ns))
     return hosts
 

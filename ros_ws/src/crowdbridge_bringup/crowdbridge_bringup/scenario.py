@@ -228,8 +228,10 @@ def validate(s: Scenario) -> Scenario:
     the scenario given is not changed.
     """
     try:
+        modal = ('mass', 'damping', 'stiffness')         # checked as the deck's, below
+        check_all({k: BRIDGE_PARAMETERS[k] for k in BRIDGE_KEYS if k not in modal},
+                  {k: v for k, v in s.deck.items() if k not in modal}, '/bridge ')
         s.deck_parameters()
-        check_all({k: BRIDGE_PARAMETERS[k] for k in BRIDGE_KEYS}, s.deck, '/bridge ')
     except ValueError as exc:
         raise ScenarioError(f'{s.source}: {exc}') from None
     if not (math.isfinite(s.duration) and s.duration > 0):
@@ -428,6 +430,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
             'walkers': [w['name'] for w in group], 'model': s.model,
             'coupling_step': s.coupling_step,
             'deck_natural_frequency': deck.natural_frequency,
+            'deck_sway_frequency': deck_sway_frequency(s),
             'expected_force_subscribers': 2 if recording else 1,
         }}
     for w in walkers:
@@ -438,6 +441,13 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
     if recording:
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {'output': str(record_dir)}}
     return params
+
+
+def deck_sway_frequency(s: Scenario) -> float:
+    """The frequency (rad/s) a prescribed deck motion sways at; 0: the deck's natural one."""
+    if s.deck.get('motion', 'free') == 'sine':
+        return 2 * math.pi * float(s.deck.get('motion_frequency', 1.0))
+    return 0.0
 
 
 def synchronised_deck(s: Scenario, walkers: list[dict]) -> dict:
