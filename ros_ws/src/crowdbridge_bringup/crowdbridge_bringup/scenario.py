@@ -466,9 +466,9 @@ def synchronised_deck(s: Scenario, walkers: list[dict]) -> dict:
     from pedestrian_node.models.biped import gait_solution
     from pedestrian_node.walker.cycle import from_solution
     gait = from_solution(gait_solution(walkers[0]['gait']), walkers[0]['gait'])
-    zp, zpd = gait.start[ZP], gait.start[ZPD]
+    zp, zpd = float(gait.start[ZP]), float(gait.start[ZPD])
     if s.deck.get('motion', 'free') == 'sine':
-        return {'motion_phase': math.atan2(math.sqrt(gait.platform[0]) * zp, zpd)
+        return {'motion_phase': math.atan2(math.sqrt(float(gait.platform[0])) * zp, zpd)
                 if gait.platform[0] > 0 else 0.0}
     leg = walkers[0]['leg_length']
     return {'initial_displacement': zp * leg, 'initial_velocity': zpd * math.sqrt(G * leg)}

@@ -1,0 +1,85 @@
+"""Biped walkers over real DDS: the lumped optimum by 1000 nodes, recordings, falls."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run_crowdbridge
+from test_ros_integration import deck_payloads
+
+from crowdbridge_bringup import reference, report, scenario
+from pedestrian_node.gait import library
+from pedestrian_node.gait.ip_problem import trajectory
+
+SYNC = ['--model', 'biped', '--gait', 'bridge_n1000_d0.4', '--gait-mode', 'synchronised',
+        '--damping-scale', '0.4', '--seed', '3']
+
+
+def identical_walkers(tmp_path):
+    path = tmp_path / 'identical.yaml'
+    path.write_text('/crowd: {ros__parameters: {model: biped, walkers: '
+                    '{mass: 70.0, leg_length: 0.95}}}\n')
+    return path
+
+
+def test_a_thousand_walker_nodes_in_step_reproduce_the_lumped_optimum(domain, tmp_path):
+    sc = identical_walkers(tmp_path)
+    runs = {}
+    for k in (1000, 250):
+        out = tmp_path / f'k{k}'
+        r = run_crowdbridge('run', '--scenario', sc, *SYNC, '--pedestrians', 1000,
+                            '--per-process', k, '--duration', 45, '--record', out,
+                            '--no-progress', timeout=900)
+        assert r.returncode == 0, r.stderr
+        runs[k] = out
+    assert deck_payloads(runs[1000]) == deck_payloads(runs[250])
+    summary = report.summarize(report.load_run(runs[250]))
+    sol = library.load('bridge_n1000_d0.4')
+    zp = np.concatenate([st['state'][:, 6] for st in trajectory(sol, 4)['steps']])
+    assert summary['walkers_fallen'] == 0
+    assert summary['deck_amplitude_m'] == pytest.approx((zp.max() - zp.min()) / 2 * 0.95,
+                                                        rel=0.01)
+    assert summary['cost_of_transport'] == pytest.approx(sol.summary['cost_of_transport'],
+                                                         rel=0.01)
+    # ... and the in-process reference loop has the same deck, bit for bit
+    s = scenario.load(sc).with_overrides(
+        pedestrians=1000, duration=45.0, seed=3, deck={'damping_scale': 0.4},
+        walkers={'gait': 'bridge_n1000_d0.4', 'gait_mode': 'synchronised'})
+    assert np.array_equal(reference.run(s).deck[:, 1], report.load_run(runs[1000]).position)
+
+
+def test_a_biped_run_records_its_strides_and_reports_them(domain, tmp_path):
+    out = tmp_path / 'walk'
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 6, '--per-process', 3,
+                        '--duration', 30, '--treadmill', '0.07,1.0', '--record', out,
+                        '--no-progress')
+    assert r.returncode == 0, r.stderr
+    r = run_crowdbridge('report', out, '--json')
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout)
+    assert summary['walkers_fallen'] == 0
+    assert 0.35 < summary['cost_of_transport'] < 0.38
+    assert 0 <= summary['cost_of_transport_spread'] < 0.01
+    assert 0.8 < summary['stride_frequency_hz'] < 1.1
+    assert summary['step_width_m'] >= 0 and 0 <= summary['order_parameter'] <= 1
+    assert summary['deck_amplitude_m'] == pytest.approx(0.07, rel=1e-3)
+    rows = (out / 'walkers.csv').read_text().splitlines()
+    assert len(rows) == 7 and rows[0].startswith('walker,mass_kg,leg_length_m,gait')
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(out / 'walk_0.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        strides = [m for _, ch, _, m in reader.iter_decoded_messages(topics=['/crowd/strides'])]
+    assert strides and all(len(m.points) == 9 for m in strides)
+
+
+def test_walkers_that_fall_are_recorded_with_their_reason(domain, tmp_path):
+    out = tmp_path / 'fall'
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--per-process', 2,
+                        '--duration', 10, '--treadmill', '0.5,1.0', '--record', out,
+                        '--no-progress')
+    assert r.returncode == 0, r.stderr          # a fall is not a node failure
+    summary = report.summarize(report.load_run(out))
+    assert summary['walkers_fallen'] == 4 and summary['walkers_lost'] == 0
+    assert set(summary['fall_reasons']) <= {'leg_pull', 'foot_placement', 'envelope'}
+    assert sum(summary['fall_reasons'].values()) == 4
