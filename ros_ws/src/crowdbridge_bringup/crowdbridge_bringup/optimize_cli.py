@@ -48,8 +48,10 @@ def add_parsers(sub, float_type):
     opt.add_argument('--save', type=Path, help='write the gait file (JSON) here')
     opt.add_argument('--json', action='store_true', help='print one JSON object')
 
-    fig = sub.add_parser('figure', help="run the sweep behind one of the paper's figures")
-    fig.add_argument('name', choices=['2a', '3ab', '3cd', 's1', 's4', 's6', 's7'])
+    fig = sub.add_parser('figure', help="run the sweep behind one of the paper's figures, or "
+                                        "a figure of the biped walkers (envelope, crowds)")
+    fig.add_argument('name', choices=['2a', '3ab', '3cd', 's1', 's4', 's6', 's7', 'envelope',
+                                      'crowds'])
     fig.add_argument('--out', type=Path, default=Path('runs/figures'))
     fig.add_argument('--replot', action='store_true',
                      help='redraw the PNG from an earlier run\'s CSV in --out, without sweeping')
@@ -134,6 +136,8 @@ def cmd_figure(args) -> int:
     from pedestrian_node.gait import figures
     from pedestrian_node.gait.errors import GaitError
 
+    from . import walker_figures
+    sweeps = {**figures.FIGURES, **walker_figures.FIGURES}
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / f'figure_{args.name}.csv'
     if args.replot:
@@ -148,7 +152,7 @@ def cmd_figure(args) -> int:
             bar.n = done
             bar.refresh()
         with ProcessPoolExecutor(max_workers=2) as pool:
-            rows = figures.FIGURES[args.name](pool=pool, progress=progress)
+            rows = sweeps[args.name](pool=pool, progress=progress)
     with csv_path.open('w', newline='') as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
@@ -159,7 +163,10 @@ def cmd_figure(args) -> int:
 
 def _plot_and_report(args, rows) -> int:
     """PNG and findings (JSON) of a figure's rows; prints the findings."""
+    from . import walker_figures
     from .paper_figures import plot
+    if args.name in walker_figures.FIGURES:
+        plot = walker_figures.plot
     png, notes = plot(args.name, rows, args.out / f'figure_{args.name}.png')
     (args.out / f'figure_{args.name}.json').write_text(json.dumps(notes, indent=1) + '\n')
     for line in notes.get('findings', []):
