@@ -104,7 +104,8 @@ def test_treadmill_oscillation_lowers_the_cost(treadmill):
     still = optimize(Request('treadmill', speed=0.4, stride_frequency=0.4, amplitude=0.0))
     assert treadmill.success and still.success
     assert treadmill.summary['cost_of_transport'] < still.summary['cost_of_transport'] - 1e-3
-    assert treadmill.summary['platform_amplitude'] == pytest.approx(0.03, rel=1e-8)
+    assert treadmill.summary['platform_envelope'] == pytest.approx(0.03, rel=1e-8)
+    assert treadmill.summary['platform_amplitude'] == pytest.approx(0.03, rel=1e-4)
     assert treadmill.summary['step_width'] > 0.1           # paper: step width is large
 
 

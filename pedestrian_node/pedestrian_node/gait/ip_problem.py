@@ -158,7 +158,7 @@ class IPGaitProblem:
             ubg.extend([hi] * expr.shape[0])
 
         totals = {'J': 0, 'D': 0, 'W_pos': 0, 'W_neg': 0, 'swing': 0}
-        forces = []
+        forces, deck = [], []       # leg force and platform displacement at every RK node
         for i, step in enumerate(steps):
             foot = feet[i]
             s = ca.vertcat(step['s0'], 0, 0)            # J and D start at 0
@@ -166,6 +166,7 @@ class IPGaitProblem:
             for _ in range(n):
                 f_node, _ = BIPED['force'](s, foot, plat)
                 forces.append(f_node)
+                deck.append(s[ZP])
                 s = BIPED['rk4'](s, foot, plat, dt)
             f_end, _ = BIPED['force'](s, foot, plat)
             forces.append(f_end)
@@ -246,7 +247,7 @@ class IPGaitProblem:
                                      dict(opts, **{'ipopt.mu_init': 1e-4,
                                                    'ipopt.max_iter': NEAR_ITERATIONS}))
         outputs = [cot, *terms.values(), totals['W_pos'], totals['W_neg'], totals['J'],
-                   totals['D'], ca.vertcat(*forces), self._g]
+                   totals['D'], ca.vertcat(*forces), self._g, ca.vertcat(*deck)]
         self.evaluate = ca.Function('evaluate', [w, p], outputs)
         self.build_seconds = time.perf_counter() - t0
 
@@ -286,15 +287,19 @@ class IPGaitProblem:
     def describe(self, w, parameters) -> dict:
         """The gait's numbers, in the paper's non-dimensional units."""
         vals = [np.asarray(v).ravel() for v in self.evaluate(w, parameters)]
-        cot, rest, work, force, swing, w_pos, w_neg, j, d, forces, g = vals
+        cot, rest, work, force, swing, w_pos, w_neg, j, d, forces, g, deck = vals
         steps, xf2, zf2, stride = unpack(w)
         t_stride = float(steps[0]['T'] + steps[1]['T'])
         s1 = np.asarray(steps[0]['s0'])
         k, b, mu = (P.get(parameters, n) for n in ('k', 'b', 'mu'))
-        amplitude, phase = float('nan'), float('nan')
+        envelope, phase = float('nan'), float('nan')
         if k > 0:
-            amplitude, phase = (float(v) for v in amplitude_and_phase(s1[ZP], s1[ZPD],
-                                                                      math.sqrt(k)))
+            envelope, phase = (float(v) for v in amplitude_and_phase(s1[ZP], s1[ZPD],
+                                                                     math.sqrt(k)))
+        # the platform's actual amplitude: half its peak-to-peak over the stride.  The
+        # envelope hypot(zp, zp'/w0) at heel-strike is that only if it moves at w0 (the
+        # treadmill; a bridge gait strides at ~0.28 where the deck's w0 is 0.32)
+        amplitude = (_peak(deck) + _peak(-deck)) / 2 if k > 0 else float('nan')
         viol = np.concatenate([np.maximum(self.lbg - g, 0), np.maximum(g - self.ubg, 0)])
         return {
             'cost_of_transport': float(cot[0]),
@@ -308,6 +313,7 @@ class IPGaitProblem:
             'step_width': abs(float(zf2)),
             'step_times': [float(steps[0]['T']), float(steps[1]['T'])],
             'platform_amplitude': amplitude,
+            'platform_envelope': envelope,
             'phase': phase,
             'push_off_work': float(w_pos[0]),
             'heel_strike_work': float(w_neg[0]),
@@ -316,6 +322,14 @@ class IPGaitProblem:
             'min_leg_force': float(forces.min()),
             'constraint_violation': float(viol.max()) if viol.size else 0.0,
         }
+
+
+def _peak(samples) -> float:
+    """The maximum of a smooth periodic signal from its samples (parabola through the top 3)."""
+    i = int(np.argmax(samples))
+    a, b, c = samples[i - 1], samples[i], samples[(i + 1) % len(samples)]
+    curvature = a - 2 * b + c
+    return float(b - (a - c) ** 2 / (8 * curvature)) if curvature < 0 else float(b)
 
 
 def planar_guess(step_angle=0.26, speed=0.3, lateral=0.0) -> np.ndarray:

@@ -87,7 +87,8 @@ def cmd_optimize(args) -> int:
         sol = optimize(req, guess=guess)
         sm = sol.summary
         out = {k: sm[k] for k in ('cost_of_transport', 'speed', 'stride_frequency',
-                                  'step_length', 'step_width', 'platform_amplitude', 'phase',
+                                  'step_length', 'step_width', 'platform_amplitude',
+                                  'platform_envelope', 'phase',
                                   'cost_terms', 'push_off_work', 'heel_strike_work',
                                   'net_leg_work')}
         out['gait'] = 'inverted pendulum with impulsive push-off and heel-strike'

@@ -111,7 +111,7 @@ def _plot_bridge(name, rows, path):
         ax.set_xlabel('crowd size N (lumped, in step)')
         ax.grid(alpha=0.3)
     ax1.set_ylabel('cost of transport (non-dim)')
-    ax2.set_ylabel('deck amplitude [cm]')
+    ax2.set_ylabel('deck amplitude, half peak-to-peak [cm]')
     ax1.legend(fontsize=7, loc='lower left')
     ax2.set_title('dotted: paper\'s critical crowd size', fontsize=8)
     fig.suptitle(f'Fig. {name}: shaky bridge (Millennium Bridge modal values)')
