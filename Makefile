@@ -36,6 +36,7 @@ test-fast: lint
 bench: $(STAMP)
 	$(BIN)/python bench/cosim_scaling.py
 	$(BIN)/python bench/optimizer.py
+	$(BIN)/python bench/walkers.py
 
 onset-figure: $(STAMP)
 	rm -rf runs/onset

@@ -26,9 +26,10 @@ COT = topics.STRIDE_FIELDS.index('cost_of_transport')
 
 
 def crowd(n, gait='planar', mass=70.0, leg=0.95, phase=None, side='left', mode='replay',
-          sway=None):
+          sway=None, speed=0.0):
     rng = np.random.default_rng(3)
     w = {'mass': np.broadcast_to(mass, n).astype(float),
+         'speed': np.broadcast_to(speed, n).astype(float),
          'leg_length': np.broadcast_to(leg, n).astype(float),
          'initial_phase': rng.uniform(0, 2 * math.pi, n) if phase is None
          else np.broadcast_to(phase, n).astype(float),
@@ -73,19 +74,21 @@ def test_every_library_gait_is_a_symmetric_stride():
 
 
 @pytest.mark.slow
-def test_heterogeneous_walkers_hold_the_planar_optimum_from_any_phase():
-    """Mass N(75, 10) kg, leg length N(0.95, 0.07) m, random phases, a still deck."""
+def test_heterogeneous_walkers_hold_their_own_optimum_from_any_phase():
+    """Mass N(75, 10) kg, leg length N(0.95, 0.07) m, speed 1.2 m/s +-10 %, random phases."""
     rng = np.random.default_rng(11)
     n = 12
     c = crowd(n, mass=rng.normal(75, 10, n), leg=rng.normal(0.95, 0.07, n),
-              side=['left', 'right'][1])
-    strides, falls = walk(c, 110.0)
+              speed=rng.uniform(1.08, 1.32, n), side='right')
+    strides, falls = walk(c, 220.0)
     assert falls == []
-    optimum = library.load('planar').summary['cost_of_transport']
     for i in range(n):
+        own = c.crowd.controllers[c.crowd.gait_index[i]].gait      # optimal at its speed
         mine = [row[COT] for _, j, row in strides if j == i]
-        assert len(mine) >= 95
-        assert abs(np.mean(mine) / optimum - 1) < 5e-3, i
+        assert len(mine) >= 195
+        assert abs(np.mean(mine) / own.cost_of_transport - 1) < 5e-3, i
+    walked = {c.crowd.controllers[k].gait.name for k in c.crowd.gait_index}
+    assert len(walked) > n // 2                # walkers of different speeds: different gaits
 
 
 @pytest.mark.slow

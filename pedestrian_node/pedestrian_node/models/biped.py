@@ -49,17 +49,41 @@ def gait_solution(gait: str):
 
 #: grid of the deck's sway frequency (non-dim) that fixed-ground gaits are designed for
 SWAY_GRID = 0.02
+#: grid of walking speeds (non-dim) a walker with a speed of its own walks the optimum of
+SPEED_GRID = 0.002
+_SOLUTIONS: dict[str, object] = {}
 
 
-def controller(gait: str, sway: float | None = None) -> design.Controller:
+def at_speed(gait: str, speed: float):
+    """The fixed-ground optimum at ``speed`` (non-dim), warm-started from ``gait``: built once."""
+    from ..gait.optimize import Request, optimize
+    key = f'{gait}@v{speed:.4f}'
+    if key not in _SOLUTIONS:
+        base = gait_solution(gait)
+        if base.structure.kind != 'ground':
+            raise GaitError(f'a walker with a speed of its own walks a fixed-ground gait; '
+                            f'{gait!r} is a {base.structure.kind} gait')
+        sol = optimize(Request('ground', speed=speed), guess=base.w)
+        if not sol.success:
+            raise GaitError(f'no optimal gait at speed {speed:.3f} (non-dim): {sol.status}')
+        _SOLUTIONS[key] = sol
+    return _SOLUTIONS[key]
+
+
+def controller(gait: str, sway: float | None = None,
+               speed: float | None = None) -> design.Controller:
     """The nominal gait ``gait`` (library name or gait file) and its feedback, built once.
 
     ``sway``: for a fixed-ground gait, the deck's sway frequency (non-dim, on
-    :data:`SWAY_GRID`) that the feedback carries a feed-forward for.
+    :data:`SWAY_GRID`) that the feedback carries a feed-forward for.  ``speed``:
+    the walker's own speed (non-dim, on :data:`SPEED_GRID`): the fixed-ground
+    optimum at that speed instead of the gait's own.
     """
-    key = gait if sway is None else f'{gait}@{sway:.4f}'
+    walked = gait + ('' if speed is None else f'@v{speed:.4f}')
+    key = walked + ('' if sway is None else f'@{sway:.4f}')
     if key not in _GAITS:
-        nominal = cycle.from_solution(gait_solution(gait), gait)
+        sol = gait_solution(gait) if speed is None else at_speed(gait, speed)
+        nominal = cycle.from_solution(sol, walked)
         if sway is not None and nominal.kind == 'ground':
             nominal = design.on_swaying_deck(nominal, sway)
         _GAITS[key] = design.design(nominal)
@@ -82,6 +106,10 @@ class BipedCrowd(CrowdModel):
     name = 'biped'
     parameters = (
         ParameterSpec('leg_length', 'm', 0.95, 0.0, False, 'leg length l (hip to foot)'),
+        ParameterSpec('speed', 'm/s', 0.0, 0.0, True,
+                      "walking speed (0: the gait's own, the free optimum for the planar "
+                      "gait); a fixed-ground gait is then re-optimised at this speed for "
+                      "the walker's body"),
         ParameterSpec('initial_phase', 'rad', 0.0, 0.0, True,
                       'where in its stride the walker starts (replay mode), 0 .. 2 pi',
                       maximum=2 * math.pi),
@@ -110,9 +138,12 @@ class BipedCrowd(CrowdModel):
         # each walker's feedback: its gait's, with a feed-forward for the deck's sway at
         # the walker's own non-dimensional sway frequency (fixed-ground gaits)
         sway = np.round(sway_si * self.time_unit / SWAY_GRID) * SWAY_GRID
-        keys = [(str(g), float(w)) for g, w in zip(walkers['gait'], sway, strict=True)]
+        speed = np.asarray(walkers.get('speed', np.zeros(n)), dtype=float) / self.speed_unit
+        speed = np.where(speed > 0, np.round(speed / SPEED_GRID) * SPEED_GRID, 0.0)
+        keys = [(str(g), float(w), float(v)) for g, w, v in zip(walkers['gait'], sway, speed,
+                                                                strict=True)]
         known = sorted(set(keys))
-        controllers = [controller(g, w) for g, w in known]
+        controllers = [controller(g, w, v or None) for g, w, v in known]
         index = np.array([known.index(k) for k in keys], dtype=int)
         sync = np.array([m == 'synchronised' for m in modes])
         phase = np.where(sync, 0.0, np.asarray(walkers['initial_phase'], dtype=float))

@@ -1,0 +1,114 @@
+"""Benchmark: replaying biped walkers, in-process and over ROS 2.
+
+Prints its figures and writes its section of bench/RESULTS.md.  Target on
+2 cores: 1000 walkers at >= 5x real time in the co-simulation (5,000
+walker-seconds per wall-second), cost per step linear in N.
+
+In-process: the reference loop (one DeckMaster, the CrowdHosts wired
+directly), walker physics and bookkeeping only.  Co-simulation:
+``crowdbridge run`` over DDS, unrecorded and recorded; steps/s from the
+bridge's own summary (discovery excluded).
+
+    python bench/walkers.py [--sizes 1,100,1000,3000] [--seconds 20]
+"""
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from results import write_section
+
+from crowdbridge_bringup import reference, scenario
+from crowdbridge_bringup.cli import SCENARIOS
+
+BIN = Path(sys.executable).parent
+
+
+def crowd(n, seconds):
+    return scenario.load(SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=n, duration=seconds, per_process=1000)
+
+
+def in_process(n, seconds):
+    s = crowd(n, seconds)
+    reference.run(crowd(n, 0.05))             # gaits and controllers built once, outside
+    t0 = time.perf_counter()
+    reference.run(s)
+    wall = time.perf_counter() - t0
+    return {'wall_s': wall, 'steps_per_s': seconds / 0.01 / wall}
+
+
+def over_ros(n, seconds, domain):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [str(BIN / 'crowdbridge'), 'run', '--model', 'biped', '--pedestrians', str(n),
+               '--duration', str(seconds), '--no-progress', '--record', str(Path(tmp) / 'rec')]
+        t0 = time.perf_counter()
+        r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
+        total = time.perf_counter() - t0
+        summary = json.loads((Path(tmp) / 'rec' / 'run_summary.json').read_text()) \
+            if (Path(tmp) / 'rec' / 'run_summary.json').exists() else {}
+    if r.returncode != 0:
+        raise RuntimeError(f'N = {n}: crowdbridge run exited {r.returncode}: {r.stderr[-500:]}')
+    return {'steps_per_s': summary['steps_per_second'], 'rtf': summary['real_time_factor'],
+            'discovery_s': summary['discovery_seconds'], 'total_s': total}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--sizes', default='1,100,1000,3000')
+    ap.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per run')
+    args = ap.parse_args()
+    sizes = [int(x) for x in args.sizes.split(',')]
+    rows = []
+    for i, n in enumerate(sizes):
+        proc = in_process(n, args.seconds)
+        ros = over_ros(n, args.seconds, 60 + i)
+        row = {'n': n, 'in_steps': proc['steps_per_s'], 'in_rtf': proc['steps_per_s'] / 100,
+               'us_per_walker': 1e6 / proc['steps_per_s'] / n,
+               'ros_steps': ros['steps_per_s'], 'ros_rtf': ros['rtf'],
+               'walker_s': ros['rtf'] * n, 'discovery': ros['discovery_s']}
+        rows.append(row)
+        print(f"N = {n:5d}: in-process {row['in_steps']:7.0f} steps/s ({row['in_rtf']:5.1f}x, "
+              f"{row['us_per_walker']:6.2f} us per walker per step); recorded co-simulation "
+              f"{row['ros_steps']:6.0f} steps/s ({row['ros_rtf']:5.1f}x real time, "
+              f"{row['walker_s']:8.0f} walker-s per wall-s), discovery {row['discovery']:.1f} s",
+              flush=True)
+    big = [r for r in rows if r['n'] >= 100]
+    slope = ''
+    if len(big) >= 2:
+        a, b = big[0], big[-1]
+        per = (1e6 / b['in_steps'] - 1e6 / a['in_steps']) / (b['n'] - a['n'])
+        slope = f'In-process cost per step grows by {per:.2f} us per walker from N = {a["n"]} ' \
+                f'to N = {b["n"]}.'
+    lines = [
+        '## Biped walkers (`bench/walkers.py`)', '',
+        f'`bench/walkers.py`, {datetime.date.today()}, {platform.node()}, {os.cpu_count()} '
+        f'cores, Python {platform.python_version()}. Heterogeneous walkers '
+        '(`scenarios/biped.yaml`: mass N(75, 10) kg, leg length N(0.95, 0.07) m, random phases) '
+        f'replaying the planar optimum, {args.seconds:g} simulated s, h = 10 ms, one host '
+        'process per 1000 walkers. In-process: the reference loop (walker physics and '
+        'bookkeeping). Co-simulation: `crowdbridge run`, recorded, steps/s from the bridge '
+        '(discovery excluded). Target: 1000 walkers at >= 5x real time (5,000 walker-s per '
+        'wall-s; Belykh et al. 2021\'s walker-level code does 320-460 here).', '',
+        '| N | in-process steps/s | in-process real-time factor | us per walker per step '
+        '| co-simulation steps/s | real-time factor | walker-s per wall-s | discovery s |',
+        '|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(f"| {r['n']} | {r['in_steps']:.0f} | {r['in_rtf']:.1f} | "
+                     f"{r['us_per_walker']:.2f} | {r['ros_steps']:.0f} | {r['ros_rtf']:.1f} | "
+                     f"{r['walker_s']:.0f} | {r['discovery']:.1f} |")
+    lines += ['', slope]
+    path = write_section('walkers', '\n'.join(lines) + '\n')
+    print(f'written: {path}')
+
+
+if __name__ == '__main__':
+    main()
