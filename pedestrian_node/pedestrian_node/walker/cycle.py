@@ -19,11 +19,11 @@ velocity follow).  In them every step of the nominal gait looks the same.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..gait import biped
 from ..gait.biped import PLATFORM, VX, VY, VZ, ZP, ZPD, X, Y, Z
 from ..gait.biped import F as BIPED
 from ..gait.errors import GaitError
@@ -99,11 +99,13 @@ def from_solution(sol: Solution, name: str = '') -> NominalGait:
 def full_state(rx, rz, vx, vz, zp=0.0, zpd=0.0, sigma=1.0, foot=(0.0, 0.0)) -> np.ndarray:
     """The stance state (``biped.STATE``) of mirrored coordinates, foot at ``foot`` (deck frame).
 
-    Height from ``|r| = 1`` and vertical velocity from zero leg-length rate.
+    Height from ``|r| = 1`` and vertical velocity from zero leg-length rate.  On
+    arrays of coordinates: one state column each.
     """
-    y = math.sqrt(max(1.0 - rx * rx - rz * rz, 0.0))
+    rx, rz, vx, vz = (np.asarray(v, dtype=float) for v in (rx, rz, vx, vz))
+    y = np.sqrt(np.maximum(1.0 - rx * rx - rz * rz, 0.0))
     vy = -(vx * rx + vz * rz) / y
-    s = np.zeros(10)
+    s = np.zeros((10,) + rx.shape)
     s[ZP], s[ZPD] = sigma * zp, sigma * zpd
     s[X] = foot[0] + rx
     s[Y] = y
@@ -125,8 +127,15 @@ def mirrored(s, foot, sigma, moving_deck: bool) -> np.ndarray:
 
 
 def integrate_stance(s, foot, platform, duration, intervals=DESIGN_INTERVALS):
-    """The design model's stance (the optimizer's equations, deck from ``platform``)."""
+    """The design model's stance (the optimizer's equations, deck from ``platform``).
+
+    ``s`` one state, or one state per column (``foot`` then per column too).
+    """
     dt = duration / intervals
+    if np.ndim(s) == 2:
+        for _ in range(intervals):
+            s = biped.stance_step(s, foot, platform, dt)
+        return s
     for _ in range(intervals):
         s = np.asarray(BIPED['rk4'](s, foot, platform, dt)).ravel()
     return s

@@ -24,14 +24,13 @@ stays the gait's).  The controller is designed here:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg
 
+from ..gait import biped
 from ..gait.biped import ZP, X, Y, Z
-from ..gait.biped import F as BIPED
 from ..gait.errors import GaitError
 from .cycle import NominalGait, full_state, integrate_stance, mirrored
 
@@ -54,39 +53,32 @@ class Controller:
         return self.gait.moving_deck
 
 
-def place_foot(s, foot_z):
-    """Forward foot position that makes the new leg exactly 1 long (None: cannot reach)."""
-    rz = s[Z] - foot_z - s[ZP]
-    reach = 1.0 - s[Y] ** 2 - rz ** 2
-    if reach < 0.0:
-        return None
-    return s[X] + math.sqrt(reach)
-
-
-def transition(s, foot, gait: NominalGait, push_off, lateral, sigma, platform):
-    """Push-off, new foot, plastic heel-strike (design model): state and the new foot."""
-    s, _ = BIPED['impulse'](s, foot, platform, push_off)
-    s = np.asarray(s).ravel()
-    zf = foot[1] + sigma * lateral
-    xf = place_foot(s, zf)
-    if xf is None:
-        raise GaitError('the next foot cannot be placed')
-    new_foot = np.array([xf, zf])
-    hs = float(BIPED['heel_strike'](s, new_foot, platform))
-    s, _ = BIPED['impulse'](s, new_foot, platform, hs)
-    return np.asarray(s).ravel(), new_foot
-
-
 def step_map(gait: NominalGait, x, u):
-    """The next pre-push-off mirrored state from ``x`` with controls ``u`` (deviations)."""
-    deck = x[4:6] if gait.moving_deck else (0.0, 0.0)
+    """The next pre-push-off mirrored state from ``x`` with controls ``u`` (deviations).
+
+    On one ``x``, ``u``, or on columns of them (many perturbations at once).
+    Raises :class:`GaitError` if the next foot cannot be placed.
+    """
+    x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+    single = x.ndim == 1
+    x, u = (x[:, None], u[:, None]) if single else (x, u)
+    k = x.shape[1]
+    deck = x[4:6] if gait.moving_deck else np.zeros((2, k))
+    plat = gait.platform
     s = full_state(*x[:4], *deck)
-    foot = np.zeros(2)
-    s, new_foot = transition(s, foot, gait, gait.push_off + u[0], gait.next_foot[1] + u[1],
-                             1.0, gait.platform)
+    foot = np.zeros((2, k))
+    # push-off along the old leg, the new foot 1 long away, plastic heel-strike
+    s, _ = biped.impulse(s, foot, plat, gait.push_off + u[0])
+    zf = gait.next_foot[1] + u[1]
+    reach = 1.0 - s[Y] ** 2 - (s[Z] - zf - s[ZP]) ** 2
+    if (reach < 0.0).any():
+        raise GaitError('the next foot cannot be placed')
+    new_foot = np.array([s[X] + np.sqrt(reach), zf])
+    s, _ = biped.impulse(s, new_foot, plat, biped.heel_strike_impulse(s, new_foot, plat))
     s[8:] = 0.0
-    s = integrate_stance(s, new_foot, gait.platform, gait.step_time)
-    return mirrored(s, new_foot, -1.0, gait.moving_deck)
+    s = integrate_stance(s, new_foot, plat, gait.step_time)
+    out = mirrored(s, new_foot, -1.0, gait.moving_deck)
+    return out[:, 0] if single else out
 
 
 def nominal_pre_push_off(gait: NominalGait) -> np.ndarray:
@@ -97,17 +89,14 @@ def nominal_pre_push_off(gait: NominalGait) -> np.ndarray:
 
 
 def jacobians(gait, x, u):
+    """``dP/dx`` and ``dP/du`` by central differences: every perturbation in one batch."""
     n, m = len(x), len(u)
-    a, b = np.zeros((n, n)), np.zeros((n, m))
-    for j in range(n):
-        d = np.zeros(n)
-        d[j] = EPS
-        a[:, j] = (step_map(gait, x + d, u) - step_map(gait, x - d, u)) / (2 * EPS)
-    for j in range(m):
-        d = np.zeros(m)
-        d[j] = EPS
-        b[:, j] = (step_map(gait, x, u + d) - step_map(gait, x, u - d)) / (2 * EPS)
-    return a, b
+    dx = np.hstack([np.eye(n + m), -np.eye(n + m)]) * EPS
+    xs = x[:, None] + dx[:n]
+    us = u[:, None] + dx[n:]
+    out = step_map(gait, xs, us)
+    diff = (out[:, :n + m] - out[:, n + m:]) / (2 * EPS)
+    return diff[:, :n], diff[:, n:]
 
 
 def on_swaying_deck(gait: NominalGait, angular_frequency: float) -> NominalGait:
