@@ -216,7 +216,7 @@ def plot(run: RunData, path: Path, title: str = '') -> Path:
     import matplotlib.pyplot as plt
     w0 = run.natural_frequency if math.isfinite(run.natural_frequency) else 1.0
     env = analysis.envelope(run.position, run.velocity, w0)
-    panels = 4 if run.strides else 3
+    panels = 5 if run.strides else 3
     fig, axes = plt.subplots(panels, 1, figsize=(9, 7.5 + 2 * (panels - 3)), sharex=True,
                              gridspec_kw={'height_ratios': [2] + [1] * (panels - 1)})
     ax = axes[0]
@@ -236,7 +236,7 @@ def plot(run: RunData, path: Path, title: str = '') -> Path:
         i = topics.STRIDE_FIELDS.index('cost_of_transport')
         t = np.array([x[0] for x in run.strides])
         cot = np.array([x[2][i] for x in run.strides])
-        axes[3].plot(t, cot, ',', color='0.4', alpha=0.5, label='each stride')
+        axes[3].plot(t, cot, '.', ms=1.5, color='0.4', alpha=0.5, label='each stride')
         edges = np.linspace(run.t[0], run.t[-1], 41)
         k = np.digitize(t, edges)
         centres = [(edges[j - 1] + edges[j]) / 2 for j in sorted(set(k))]
@@ -244,6 +244,11 @@ def plot(run: RunData, path: Path, title: str = '') -> Path:
                      lw=1.5, label='mean')
         axes[3].set_ylabel('cost of transport')
         axes[3].legend(loc='upper right', fontsize=8)
+        j = topics.STRIDE_FIELDS.index('deck_phase')
+        axes[4].plot(t, np.mod(np.array([x[2][j] for x in run.strides]), 2 * math.pi), '.',
+                     ms=1.5, color='C4', alpha=0.6)
+        axes[4].set_ylabel('deck phase at\nheel-strike [rad]')
+        axes[4].set_ylim(0, 2 * math.pi)
     axes[-1].set_xlabel('simulation time [s]')
     for a in axes:
         a.grid(alpha=0.3)
