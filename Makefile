@@ -18,10 +18,13 @@ $(STAMP): requirements.txt crowdbridge_protocol/setup.py bridge_node/setup.py pe
 	touch $@
 
 demo: $(STAMP)
-	rm -rf $(DEMO)
+	rm -rf $(DEMO) $(DEMO)_walkers
 	$(BIN)/crowdbridge run --scenario ros_ws/src/crowdbridge_bringup/crowdbridge_bringup/scenarios/onset.yaml \
 	    --pedestrians 200 --duration 400 --record $(DEMO)
 	$(BIN)/crowdbridge report $(DEMO)
+	$(BIN)/crowdbridge run --model biped --pedestrians 200 --duration 60 --treadmill 0.07,1.0 \
+	    --record $(DEMO)_walkers
+	$(BIN)/crowdbridge report $(DEMO)_walkers
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

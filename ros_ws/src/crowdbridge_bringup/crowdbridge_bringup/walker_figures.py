@@ -134,6 +134,7 @@ def plot(name: str, rows: list[dict], path):
         ax.set_xlabel('deck sway frequency [Hz]')
         ax.set_ylabel('deck sway amplitude [mm]')
         ax.set_title('Planar optimum replayed from random phases on a prescribed sway')
+        ax.set_ylim(0, 1.45 * max(r['amplitude_m'] for r in rows) * 1e3)
         findings = [f'{hz:.1f} Hz: survived up to {a * 1e3:.0f} mm' for hz, a in best.items()]
         notes = {'largest_survived_m': best, 'findings': findings}
     else:
