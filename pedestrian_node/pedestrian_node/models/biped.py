@@ -34,6 +34,7 @@ from ..walker.crowd import WalkerCrowd
 from .base import CrowdModel, CrowdReply, DeckSample
 
 MODES = ('replay', 'synchronised')
+BALANCE = ('deck', 'body')
 SIDES = ('left', 'right')
 _GAITS: dict[str, design.Controller] = {}
 
@@ -117,6 +118,10 @@ class BipedCrowd(CrowdModel):
                       description='stance foot of the first step: left or right'),
         ParameterSpec('gait', '', 'planar', kind=str,
                       description='library gait name or gait file (JSON) to replay'),
+        ParameterSpec('balance', '', 'deck', kind=str,
+                      description='what the feedback of a fixed-ground gait knows: deck (a '
+                                  'feed-forward on the deck\'s sway) or body (its own state '
+                                  'only)'),
         ParameterSpec('gait_mode', '', 'replay', kind=str,
                       description='replay (own phase) or synchronised (the gait\'s phase)'),
     )
@@ -137,13 +142,17 @@ class BipedCrowd(CrowdModel):
         self.speed_unit = np.sqrt(G * self.leg)
         # each walker's feedback: its gait's, with a feed-forward for the deck's sway at
         # the walker's own non-dimensional sway frequency (fixed-ground gaits)
+        balance = [str(b) for b in walkers.get('balance', ['deck'] * n)]
+        for b in set(balance) - set(BALANCE):
+            raise GaitError(f'balance must be deck or body, got {b!r}')
         sway = np.round(sway_si * self.time_unit / SWAY_GRID) * SWAY_GRID
+        sway = np.where(np.array(balance) == 'body', 0.0, sway)
         speed = np.asarray(walkers.get('speed', np.zeros(n)), dtype=float) / self.speed_unit
         speed = np.where(speed > 0, np.round(speed / SPEED_GRID) * SPEED_GRID, 0.0)
         keys = [(str(g), float(w), float(v)) for g, w, v in zip(walkers['gait'], sway, speed,
                                                                 strict=True)]
         known = sorted(set(keys))
-        controllers = [controller(g, w, v or None) for g, w, v in known]
+        controllers = [controller(g, w or None, v or None) for g, w, v in known]
         index = np.array([known.index(k) for k in keys], dtype=int)
         sync = np.array([m == 'synchronised' for m in modes])
         phase = np.where(sync, 0.0, np.asarray(walkers['initial_phase'], dtype=float))

@@ -282,6 +282,9 @@ def _check_gait(walkers: dict, motion, source: str) -> None:
     mode = walkers.get('gait_mode', 'replay')
     if mode not in MODES:
         raise ScenarioError(f'{source}: unknown gait_mode {mode!r}; known: {", ".join(MODES)}')
+    balance = walkers.get('balance', 'deck')
+    if balance not in ('deck', 'body'):
+        raise ScenarioError(f'{source}: balance must be deck or body, got {balance!r}')
     side = walkers.get('first_side', 'left')
     if side not in ('left', 'right'):
         raise ScenarioError(f'{source}: first_side must be left or right, got {side!r}')

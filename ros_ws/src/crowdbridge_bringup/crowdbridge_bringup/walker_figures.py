@@ -77,13 +77,15 @@ def largest_survived(rows) -> dict[float, float]:
 
 
 def crowd_on_the_deck(n: int, duration: float = 300.0, damping: float = 1.0,
-                      initial_displacement: float = 0.01, seed: int = 1) -> dict:
+                      initial_displacement: float = 0.01, seed: int = 1,
+                      balance: str = 'deck') -> dict:
     """A heterogeneous crowd replaying the planar optimum on the free deck."""
     from .reference import run
     base, _ = _scenario()
     s = base.with_overrides(pedestrians=n, per_process=1000, seed=seed, duration=duration,
                             deck={'damping_scale': damping,
-                                  'initial_displacement': initial_displacement})
+                                  'initial_displacement': initial_displacement},
+                            walkers={'balance': balance})
     result = run(s)
     t, y = result.deck[:, 0], result.deck[:, 1]
     steady = t >= 0.75 * duration
@@ -91,7 +93,8 @@ def crowd_on_the_deck(n: int, duration: float = 300.0, damping: float = 1.0,
     reasons = {}
     for _, _, why in result.falls:
         reasons[why] = reasons.get(why, 0) + 1
-    return {'pedestrians': n, 'damping_scale': damping, 'duration_s': duration,
+    return {'pedestrians': n, 'balance': balance, 'damping_scale': damping,
+            'duration_s': duration,
             'initial_displacement_m': initial_displacement,
             'deck_amplitude_m': float(np.ptp(y[steady]) / 2),
             'deck_peak_m': float(np.abs(y).max()),
@@ -102,13 +105,24 @@ def crowd_on_the_deck(n: int, duration: float = 300.0, damping: float = 1.0,
             'first_fall_s': min((tt for tt, _, _ in result.falls), default=float('nan'))}
 
 
-def crowds(pool=None, progress=None, sizes=CROWD_SIZES) -> list[dict]:
+#: crowd size, damping scale, balance: the crowds of ``crowdbridge figure crowds``
+CROWD_CASES = tuple((n, 1.0, 'deck') for n in CROWD_SIZES) + \
+    tuple((n, d, 'body') for n in (100, 1000) for d in (1.0, 0.4)) + ((1000, 0.4, 'deck'),)
+
+
+def _crowd_case(case):
+    n, damping, balance = case
+    return crowd_on_the_deck(n, damping=damping, balance=balance)
+
+
+def crowds(pool=None, progress=None, cases=CROWD_CASES) -> list[dict]:
+    """Heterogeneous planar crowds on the free deck: sizes, damping, what balance knows."""
     mapper = pool.map if pool is not None else map
     rows = []
-    for i, row in enumerate(mapper(crowd_on_the_deck, sizes)):
+    for i, row in enumerate(mapper(_crowd_case, cases)):
         rows.append(row)
         if progress:
-            progress(i + 1, len(sizes))
+            progress(i + 1, len(cases))
     return rows
 
 
@@ -138,19 +152,25 @@ def plot(name: str, rows: list[dict], path):
         findings = [f'{hz:.1f} Hz: survived up to {a * 1e3:.0f} mm' for hz, a in best.items()]
         notes = {'largest_survived_m': best, 'findings': findings}
     else:
-        n = [r['pedestrians'] for r in rows]
-        ax.plot(n, [r['deck_amplitude_m'] * 1e3 for r in rows], 'o-', color='C3',
-                label='deck amplitude, last quarter')
+        for (balance, damping), style in (((('deck', 1.0)), 'o-'), (('body', 1.0), 's--'),
+                                          (('body', 0.4), '^:'), (('deck', 0.4), 'v-')):
+            rs = [r for r in rows if r['balance'] == balance and r['damping_scale'] == damping]
+            if rs:
+                ax.plot([r['pedestrians'] for r in rs],
+                        [max(r['deck_peak_m'], 1e-6) * 1e3 for r in rs], style,
+                        label=f'balance on {balance}, {damping:g}x damping')
         ax.set_xscale('log')
+        ax.set_yscale('log')
+        ax.axhline(10, color='0.5', lw=0.8, ls=':')
         ax.set_xlabel('crowd size N (walker nodes)')
-        ax.set_ylabel('deck amplitude [mm]')
-        ax2 = ax.twinx()
-        ax2.plot(n, [r['walkers_fallen'] for r in rows], 's--', color='0.3', label='fallen')
-        ax2.set_ylabel('walkers fallen')
-        ax.set_title('Heterogeneous planar walkers on the Millennium deck (1x damping)')
-        findings = [f'N = {r["pedestrians"]}: amplitude {r["deck_amplitude_m"] * 1e3:.2f} mm, '
-                    f'R {r["order_parameter"]:.2f}, cost {r["cost_of_transport"]:.4f}, '
-                    f'{r["walkers_fallen"]} fell' for r in rows]
+        ax.set_ylabel('deck peak over 300 s [mm] (start: 10 mm)')
+        ax.set_title('Heterogeneous walkers on the planar optimum, Millennium deck')
+        findings = [f'N = {r["pedestrians"]}, {r["damping_scale"]:g}x damping, balance on '
+                    f'{r["balance"]}: steady amplitude {r["deck_amplitude_m"] * 1e3:.3g} mm, '
+                    f'peak {r["deck_peak_m"] * 1e3:.3g} mm, R {r["order_parameter"]:.2f}, '
+                    f'cost {r["cost_of_transport"]:.4f}, {r["walkers_fallen"]} fell'
+                    + (f' ({r["fall_reasons"]}, first at {r["first_fall_s"]:.0f} s)'
+                       if r['walkers_fallen'] else '') for r in rows]
         notes = {'findings': findings}
     ax.grid(alpha=0.3)
     ax.legend(loc='upper left', fontsize=8)
