@@ -176,3 +176,17 @@ def test_bad_walkers_are_refused_before_anything_runs(walkers, message):
         s = scenario.load(SCENARIOS / 'biped.yaml').with_overrides(pedestrians=3,
                                                                    walkers=walkers)
         scenario.sample_crowd(s)
+
+
+@pytest.mark.slow
+def test_what_the_balance_feedback_knows_sets_the_sign_of_the_crowds_damping():
+    """Planar walkers add damping to the deck if their balance knows it sways, else pump it."""
+    from bridge_node.deck import DeckParameters
+    from crowdbridge_bringup.walker_figures import crowd_on_the_deck
+    deck = crowd_on_the_deck(100, duration=40.0, damping=0.4, balance='deck')
+    body = crowd_on_the_deck(100, duration=40.0, damping=0.4, balance='body')
+    bare = DeckParameters.scaled(1.13e5, 1.1e4, 4.73e6, damping_scale=0.4)
+    # the deck alone, started 10 mm off: its amplitude as the last quarter begins
+    alone = 0.01 * math.exp(-bare.damping_ratio * bare.natural_frequency * 30.0)
+    assert deck['deck_amplitude_m'] < 0.95 * alone and deck['walkers_fallen'] == 0
+    assert body['deck_peak_m'] > 0.02          # started at 10 mm: the crowd pumped it

@@ -354,7 +354,8 @@ def sample_crowd(s: Scenario) -> list[dict]:
             spec = specs.get(p.name, p.default)
             if p.name == 'join_time' and p.name not in s.walkers:
                 spec = s.arrival.join_time(i)
-            value = stratified[p.name][i] if p.name in stratified else _draw(spec, rng, w0)
+            value = spec if not p.numeric else \
+                stratified[p.name][i] if p.name in stratified else _draw(spec, rng, w0)
             if value is None:
                 raise ScenarioError(f'walker {name}: no value for {p.name} ({p.unit})')
             if p.name == 'leave_time' and math.isinf(value):
