@@ -7,7 +7,8 @@ the bridge node, the scenario files and the gait optimizer's bridge problem.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -25,14 +26,19 @@ def amplitude_and_phase(position, velocity, angular_frequency):
     true amplitude only while the deck moves harmonically at ``w``.
     """
     w = angular_frequency
+    if isinstance(position, float) and isinstance(velocity, float):
+        # one deck state (every coupling step of every host): math, not numpy's ufuncs
+        return math.hypot(position, velocity / w), math.atan2(w * position, velocity)
     amplitude = np.hypot(position, np.divide(velocity, w))
     phase = np.arctan2(np.multiply(w, position), velocity)
     return amplitude, phase
 
 
-@dataclass(frozen=True)
-class DeckSample:
-    """The deck state at the start of a coupling step: what every walker is sent (SI)."""
+class DeckSample(NamedTuple):
+    """The deck state at the start of a coupling step: what every walker is sent (SI).
+
+    A named tuple: one is made every coupling step on both sides of the lockstep.
+    """
 
     t_ns: int            # simulation time, integer ns
     position: float      # m, REP 103 y (+ left)

@@ -19,7 +19,7 @@ from crowdbridge_protocol.deck_motion import DeckSample
 from .models import CrowdModel
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class HostReply:
     """The answer of one host for one step: the walkers on the deck and their forces.
 
