@@ -40,6 +40,12 @@ def test_bad_run_options(tmp_path, args, message):
     ('/walkers: {ros__parameters: {}}', 'unknown section'),
     ('/bridge: {mass: 3}', 'must hold exactly one key, ros__parameters'),
     ('/**: {ros__parameters: {duration: fast}}', 'duration must be a number'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {leg_length: 0.0}}}',
+     'leg_length must be > 0 m'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {mass: -70.0}}}', 'mass must be > 0 kg'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {gait_mode: dance}}}',
+     "unknown gait_mode 'dance'"),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {gait: 7}}}', 'must be a word'),
 ])
 def test_bad_scenarios(tmp_path, text, message):
     sc = write_scenario(tmp_path / 'bad.yaml', text + '\n')
@@ -198,23 +204,6 @@ def test_bad_biped_runs(tmp_path, args, message):
                         '--no-progress', timeout=60)
     assert r.returncode == 2, r.stderr
     assert message in r.stderr, r.stderr
-    assert not out.exists()
-
-
-@pytest.mark.parametrize('text, message', [
-    ('/crowd: {ros__parameters: {model: biped, walkers: {leg_length: 0.0}}}',
-     'leg_length must be > 0 m'),
-    ('/crowd: {ros__parameters: {model: biped, walkers: {mass: -70.0}}}', 'mass must be > 0 kg'),
-    ('/crowd: {ros__parameters: {model: biped, walkers: {gait_mode: dance}}}',
-     "unknown gait_mode 'dance'"),
-    ('/crowd: {ros__parameters: {model: biped, walkers: {gait: 7}}}', 'must be a word'),
-])
-def test_bad_biped_scenarios(tmp_path, text, message):
-    sc = write_scenario(tmp_path / 'bad.yaml', text + '\n')
-    out = tmp_path / 'run'
-    r = run_crowdbridge('run', '--scenario', sc, '--record', out, '--no-progress', timeout=60)
-    assert r.returncode == 2, r.stderr
-    assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
     assert not out.exists()
 
 
