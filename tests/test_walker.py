@@ -190,3 +190,17 @@ def test_what_the_balance_feedback_knows_sets_the_sign_of_the_crowds_damping():
     alone = 0.01 * math.exp(-bare.damping_ratio * bare.natural_frequency * 30.0)
     assert deck['deck_amplitude_m'] < 0.95 * alone and deck['walkers_fallen'] == 0
     assert body['deck_peak_m'] > 0.02          # started at 10 mm: the crowd pumped it
+
+
+def test_walkers_step_on_and_off_on_schedule():
+    """A crowd that builds up: biped walkers join at their join_time, leave at their leave_time."""
+    s = scenario.load(SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=4, duration=6.0, per_process=2,
+        walkers={'leave_time': {'distribution': 'uniform', 'low': 5.0, 'high': 5.0}})
+    s = s.with_overrides(arrival=scenario.Arrival(initial=2, batch=2, interval=2.0))
+    run = reference.run(s)
+    assert run.falls == []
+    joined = {name: min(t for t, n, _ in run.strides if n == name) for _, name, _ in run.strides}
+    assert sorted(joined) == ['ped_0000', 'ped_0001', 'ped_0002', 'ped_0003']
+    assert joined['ped_0002'] > 2.0 and joined['ped_0003'] > 2.0     # their first stride
+    assert max(t for t, _, _ in run.strides) < 5.0                   # nobody walks after 5 s

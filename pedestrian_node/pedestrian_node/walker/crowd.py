@@ -216,7 +216,7 @@ class WalkerCrowd:
         to_event = np.maximum(self.step_time - self.tau, 0.0)
         event = live & (to_event < h)
         dt1 = np.where(event, to_event, h) * live
-        self._stance(dt1, zpdd)
+        self._stance(dt1, zpdd, slice(None) if live.all() else idx)
 
         # 3. the transitions, at their exact time
         ev = np.flatnonzero(event)
