@@ -204,3 +204,28 @@ def test_walkers_step_on_and_off_on_schedule():
     assert sorted(joined) == ['ped_0000', 'ped_0001', 'ped_0002', 'ped_0003']
     assert joined['ped_0002'] > 2.0 and joined['ped_0003'] > 2.0     # their first stride
     assert max(t for t, _, _ in run.strides) < 5.0                   # nobody walks after 5 s
+
+
+def test_a_walker_switches_its_gait_between_two_steps_without_falling():
+    """What a re-optimising walker will do: a new nominal gait from the next push-off on."""
+    from pedestrian_node.models.biped import SPEED_GRID
+    c = crowd(3)
+    strides, falls = walk(c, 15.0)
+    faster = controller('planar', speed=round(0.34 / SPEED_GRID) * SPEED_GRID)
+    c.crowd.switch([0, 1, 2], faster)
+    more, falls2 = walk_on(c, 40.0, start=1500)
+    assert falls == falls2 == []
+    cot = [row[COT] for _, _, row in more]
+    speed = [row[1] / row[0] for _, _, row in more]          # stride length / time
+    assert abs(np.mean(cot[-15:]) / faster.gait.cost_of_transport - 1) < 1e-3
+    assert abs(np.mean(speed[-15:]) / faster.gait.speed - 1) < 1e-3
+
+
+def walk_on(c, seconds, start):
+    """Continue ``walk`` from coupling step ``start`` on a still deck."""
+    strides, falls = [], []
+    for k in range(start, start + round(seconds / 0.01)):
+        r = c.step(DeckSample(k * 10_000_000, 0.0, 0.0, 0.0), 0.01, np.ones(c.count, bool))
+        strides += [(k, i, row) for i, row in zip(*r.strides, strict=True)]
+        falls += r.falls
+    return strides, falls

@@ -97,19 +97,15 @@ class WalkerCrowd:
         self.n = n
         self.controllers = controllers
         self.gait_index = np.asarray(gait_index, dtype=int)
-        g = [controllers[i].gait for i in self.gait_index]
-        self.step_time = np.array([x.step_time for x in g])
-        self.push_off = np.array([x.push_off for x in g])
-        self.next_foot = np.array([x.next_foot for x in g]).T          # 2 x n
-        self.moving_deck = np.array([x.moving_deck for x in g])
-        self.deck_mu = np.array([x.platform[2] for x in g])
-        # gains padded to 6 states (a still-ground gait has no deck gains)
+        # each walker's nominal step and feedback (padded to 6 states: a still-ground
+        # gait has no deck gains), from its gait: see _adopt
+        self.step_time, self.push_off, self.deck_mu = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.next_foot = np.zeros((2, n))
+        self.moving_deck = np.zeros(n, dtype=bool)
         self.gains = np.zeros((n, 2, 6))
         self.fixed_point = np.zeros((n, 6))
-        for i, c in enumerate(controllers[j] for j in self.gait_index):
-            k = c.gains.shape[1]
-            self.gains[i, :, :k] = c.gains
-            self.fixed_point[i, :k] = c.fixed_point
+        self._adopt(np.arange(n))
+        self.pending_gait = np.full(n, -1)          # a gait to switch to at the next push-off
         self.first_side = np.where(np.asarray(first_side) < 0, -1.0, 1.0)
         self.initial_phase = np.mod(np.asarray(initial_phase, dtype=float), 2 * math.pi)
         self.s = np.zeros((NX, n))
@@ -132,6 +128,30 @@ class WalkerCrowd:
         self.work_neg = np.zeros(n)
         self.swing = np.zeros(n)
         self.clock = np.zeros(n)               # walker time since joining
+
+    def _adopt(self, idx):
+        """Walkers ``idx`` take the nominal step and feedback of their ``gait_index``."""
+        for i in np.atleast_1d(idx):
+            c = self.controllers[self.gait_index[i]]
+            g, k = c.gait, c.gains.shape[1]
+            self.step_time[i], self.push_off[i] = g.step_time, g.push_off
+            self.next_foot[:, i] = g.next_foot
+            self.moving_deck[i], self.deck_mu[i] = g.moving_deck, g.platform[2]
+            self.gains[i] = 0.0
+            self.fixed_point[i] = 0.0
+            self.gains[i, :, :k] = c.gains
+            self.fixed_point[i, :k] = c.fixed_point
+
+    def switch(self, idx, controller: Controller) -> None:
+        """Walkers ``idx`` walk ``controller``'s gait from their next step on.
+
+        The switch takes effect at the next push-off: the controller of the new
+        gait chooses that push-off and foot placement, so the walker's first step
+        on the new gait is its transition.  (For re-optimising walkers.)
+        """
+        if controller not in self.controllers:
+            self.controllers.append(controller)
+        self.pending_gait[np.atleast_1d(idx)] = self.controllers.index(controller)
 
     # -- starting ---------------------------------------------------------------
     def start(self, idx, zp, zpd):
@@ -292,6 +312,11 @@ class WalkerCrowd:
         """Controller, push-off, foot placement, heel-strike for walkers ``ev``."""
         s = self.s
         falls = []
+        switching = ev[self.pending_gait[ev] >= 0]
+        if switching.size:
+            self.gait_index[switching] = self.pending_gait[switching]
+            self.pending_gait[switching] = -1
+            self._adopt(switching)
         sig = self.sigma[ev]
         foot = self.foot[:, ev]
         # the controller: mirrored state just before push-off
