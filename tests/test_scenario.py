@@ -93,3 +93,15 @@ def test_parameter_specs_check_kind_and_range():
 def test_the_parameter_page_is_current():
     assert (DOCS / 'parameters.md').read_text() == parameter_docs.render(), \
         'regenerate: python -m crowdbridge_bringup.parameter_docs docs/parameters.md'
+
+
+def test_scenario_analysis_and_report_need_no_rclpy():
+    """The pure name table is apart from the rclpy QoS: the offline code imports no ROS."""
+    import subprocess
+    import sys
+    code = ('import sys; import crowdbridge_bringup.scenario, crowdbridge_bringup.analysis, '
+            'crowdbridge_bringup.report, crowdbridge_bringup.reference; '
+            'print(sorted(m for m in sys.modules if m.split(".")[0] == "rclpy"))')
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == '[]'
