@@ -101,10 +101,14 @@ def main():
     ap.add_argument('--quick', action='store_true', help='fewer sizes, shorter runs')
     ap.add_argument('--repeats', type=int, default=5,
                     help='runs per configuration up to N = 300 (best kept); 3 at 1000, 1 at 3000')
+    ap.add_argument('--sizes', help='only these crowd sizes (comma-separated); prints the rows '
+                                    'and leaves bench/RESULTS.md alone')
     args = ap.parse_args()
     if args.repeats < 1:
         ap.error(f'--repeats must be >= 1, got {args.repeats}')
     sizes = [1, 10, 100, 1000] if args.quick else [1, 10, 100, 300, 1000, 3000]
+    if args.sizes:
+        sizes = [int(x) for x in args.sizes.split(',')]
     rows = []
     for n in sizes:
         duration = 10.0 if n <= 300 else 5.0
@@ -130,6 +134,8 @@ def main():
                 r['overhead_vs_bytes'] = best_bytes / r['steps_per_second'] - 1
                 rows.append(r)
                 print(json.dumps(r), flush=True)
+    if args.sizes:
+        return
     one = next(r for r in rows if r['N'] == 1 and r['record'])
     big = [r for r in rows if r['N'] >= 100 and r['hosts'] == 1 and r['record']]
     per_walker = [(r['host_rss_mib'] - one['host_rss_mib']) / (r['N'] - 1) for r in big]

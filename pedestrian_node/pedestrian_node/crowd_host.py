@@ -52,6 +52,9 @@ class CrowdHost:
         self.h = self.h_ns * 1e-9
         self.last_t_ns = -1
         self.irregular_steps = 0      # deck states not one coupling step after the last
+        # times at which someone joins or leaves: between them who is on the deck stands
+        self._changes = np.unique(np.concatenate([self.join_ns, self.leave_ns]))
+        self._stable = (0, -1)        # [from, until) in ns of the current ``_active``
         self._active = None
         self._index = slice(None)
         self._names: list[str] = []
@@ -68,11 +71,20 @@ class CrowdHost:
         if self.last_t_ns >= 0 and t_ns - self.last_t_ns != self.h_ns:
             self.irregular_steps += 1
         self.last_t_ns = t_ns
-        active = (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
+        changed = not (self._stable[0] <= t_ns < self._stable[1])
+        if changed:
+            active = (self.join_ns <= t_ns) & (t_ns < self.leave_ns)
+            k = int(np.searchsorted(self._changes, t_ns, side='right'))
+            self._stable = (int(self._changes[k - 1]) if k > 0 else -2 ** 63,
+                            int(self._changes[k]) if k < len(self._changes) else 2 ** 63)
+            changed = self._active is None or not np.array_equal(active, self._active)
+            self._any = bool(active.any())
+        else:
+            active = self._active
         reply = self.model.step(deck, self.h, active)
-        if not active.any():
+        if not self._any:
+            self._active = active
             return None
-        changed = self._active is None or not np.array_equal(active, self._active)
         if changed:
             # someone joined or left: a new name list (everyone: no index copies)
             self._active = active
