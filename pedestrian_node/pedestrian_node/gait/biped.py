@@ -38,8 +38,14 @@ STEP_START = STATE[:J]
 PLATFORM = ('k', 'b', 'mu')
 
 
+_CASADI = (ca.SX, ca.MX, ca.DM)
+
+
 def _symbolic(*xs) -> bool:
-    return any(isinstance(x, (ca.SX, ca.MX, ca.DM)) for x in xs)
+    for x in xs:
+        if isinstance(x, _CASADI):
+            return True
+    return False
 
 
 def vertcat(*xs):
@@ -99,6 +105,10 @@ def constraint_force(s, foot, free, mu):
     walker cannot move it).
     """
     r, v_rel = leg(s, foot)
+    return _constraint_force(s, r, v_rel, free, mu)
+
+
+def _constraint_force(s, r, v_rel, free, mu):
     force = (s[Y] - dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
     return force, free - mu * force * r[2]
 
@@ -109,16 +119,21 @@ def leg_force(s, foot, platform):
     return constraint_force(s, foot, -b * s[ZPD] - k * s[ZP], mu)
 
 
-def _rhs(s, foot, force, zpdd):
-    r, _ = leg(s, foot)
-    acc = force * r / norm(r) - vertcat(0, 1, 0)
+_UP = np.array([[0.0], [1.0], [0.0]])
+
+
+def _rhs(s, foot, free, mu):
+    """Time derivative of the IP stance state, the deck's acceleration ``free`` without the leg."""
+    r, v_rel = leg(s, foot)
+    force, zpdd = _constraint_force(s, r, v_rel, free, mu)
+    acc = force * r / norm(r) - (ca.vertcat(0, 1, 0) if _symbolic(s) else _UP)
     return vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
 
 
 def stance_rhs(s, foot, platform):
     """Time derivative of the IP stance state."""
-    force, zpdd = leg_force(s, foot, platform)
-    return _rhs(s, foot, force, zpdd)
+    k, b, mu = platform_constants(platform)
+    return _rhs(s, foot, -b * s[ZPD] - k * s[ZP], mu)
 
 
 def prescribed_stance_rhs(s, foot, deck_acceleration):
@@ -129,8 +144,7 @@ def prescribed_stance_rhs(s, foot, deck_acceleration):
     sent for the coupling step, and the deck's response to everyone's feet
     arrives with the next deck state.
     """
-    force, zpdd = constraint_force(s, foot, deck_acceleration, 0.0)
-    return _rhs(s, foot, force, zpdd)
+    return _rhs(s, foot, deck_acceleration, 0.0)
 
 
 def leg_length_rate(s, foot):

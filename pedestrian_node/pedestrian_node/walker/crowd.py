@@ -287,8 +287,8 @@ class WalkerCrowd:
 
     def _leg(self, mask):
         """Unit leg vector and leg-length rate (relative to the deck) of every walker."""
-        r = self._r(mask)
-        _, v_rel = biped.leg(self.s, self.foot)
+        r, v_rel = biped.leg(self.s, self.foot)
+        r = np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))  # no division by 0
         e = r / biped.norm(r)
         return e, np.where(mask, biped.dot(v_rel, e), 0.0)
 
@@ -329,40 +329,40 @@ class WalkerCrowd:
         du = -np.einsum('nij,nj->ni', self.gains[ev], x - self.fixed_point[ev])
         push = np.maximum(self.push_off[ev] + du[:, 0], 0.0)
         lateral = self.next_foot[1, ev] + np.clip(du[:, 1], -MAX_FOOT_OFFSET, MAX_FOOT_OFFSET)
-        # push-off along the old leg
-        mask = np.zeros(self.n, dtype=bool)
-        mask[ev] = True
-        e, ldot_minus = self._leg(mask)
-        s[VX:ZP, ev] += push * e[:, ev]
-        impulse_z[ev] += push * e[2, ev]
-        _, ldot_plus = self._leg(mask)
+        # push-off along the old leg (on the walkers of the transition only)
+        se = s[:, ev]
+        e, ldot_minus = _unit_leg(se, foot)
+        se[VX:ZP] += push * e
+        impulse_z[ev] += push * e[2]
+        _, ldot_plus = _unit_leg(se, foot)
         # the deck yields to the push too (velocity -mu I e_z), which the walker sees only
         # at the next deck state, with its foot gone: that share of the work is booked
         # from the gait's own crowd-to-deck mass ratio mu (0 off a bridge gait)
-        yield_rate = self.deck_mu[ev] * push * e[2, ev] ** 2
-        w = push * (ldot_minus[ev] + ldot_plus[ev] + yield_rate) / 2
+        yield_rate = self.deck_mu[ev] * push * e[2] ** 2
+        w = push * (ldot_minus + ldot_plus + yield_rate) / 2
         self.work_pos[ev] += np.maximum(w, 0.0)
         self.work_neg[ev] += np.minimum(w, 0.0)
         # the new foot, in the deck frame
         zf = foot[1] + sig * lateral
-        rz_new = s[Z, ev] - zf - s[ZP, ev]
-        reach = 1.0 - s[Y, ev] ** 2 - rz_new ** 2
+        rz_new = se[Z] - zf - se[ZP]
+        reach = 1.0 - se[Y] ** 2 - rz_new ** 2
         ok = reach >= 0.0
-        xf = s[X, ev] + np.sqrt(np.where(ok, reach, 0.0))
+        xf = se[X] + np.sqrt(np.where(ok, reach, 0.0))
         new_foot = np.array([xf, zf])
         step = np.linalg.norm(new_foot - self.swing_from[:, ev], axis=0)
         self.swing[ev] += metabolic.swing(1.0, 1.0) * (step / self.step_time[ev]) ** 2
         self.swing_from[:, ev] = foot
         self.foot[:, ev] = new_foot
         # plastic heel-strike against the deck velocity the walker knows
-        e, ldot = self._leg(mask)
-        heel = -ldot[ev]
+        e, ldot = _unit_leg(se, new_foot)
+        heel = -ldot
         pull = ok & (heel < 0.0)
         heel = np.maximum(heel, 0.0)
-        s[VX:ZP, ev] += heel * e[:, ev]
-        impulse_z[ev] += heel * e[2, ev]
+        se[VX:ZP] += heel * e
+        s[:, ev] = se
+        impulse_z[ev] += heel * e[2]
         self.pending_impulse[ev] += heel       # booked when the true ldot_plus is seen
-        self.pending_ldot[ev] = ldot[ev]
+        self.pending_ldot[ev] = ldot
         self.sigma[ev] = -sig
         for j, i in enumerate(ev):
             if not ok[j]:
@@ -398,3 +398,9 @@ class WalkerCrowd:
         return [stride_time, length, width, cot, *(v / length for v in terms.values()),
                 deck_phase]
 
+
+def _unit_leg(s, foot):
+    """Unit leg vector and leg-length rate (relative to the deck) of walker columns ``s``."""
+    r, v_rel = biped.leg(s, foot)
+    e = r / biped.norm(r)
+    return e, biped.dot(v_rel, e)
