@@ -105,10 +105,6 @@ def constraint_force(s, foot, free, mu):
     walker cannot move it).
     """
     r, v_rel = leg(s, foot)
-    return _constraint_force(s, r, v_rel, free, mu)
-
-
-def _constraint_force(s, r, v_rel, free, mu):
     force = (s[Y] - dot(v_rel, v_rel) + r[2] * free) / (1 + mu * r[2] ** 2)
     return force, free - mu * force * r[2]
 
@@ -122,18 +118,18 @@ def leg_force(s, foot, platform):
 _UP = np.array([[0.0], [1.0], [0.0]])
 
 
-def _rhs(s, foot, free, mu):
-    """Time derivative of the IP stance state, the deck's acceleration ``free`` without the leg."""
-    r, v_rel = leg(s, foot)
-    force, zpdd = _constraint_force(s, r, v_rel, free, mu)
-    acc = force * r / norm(r) - (ca.vertcat(0, 1, 0) if _symbolic(s) else _UP)
+def _rhs(s, foot, force, zpdd):
+    # (the leg vector is formed again here rather than passed in: the optimizer's
+    # expression graph, and with it IPOPT's path on delicate problems, stays as it was)
+    r, _ = leg(s, foot)
+    acc = force * r / norm(r) - (vertcat(0, 1, 0) if _symbolic(s) else _UP)
     return vertcat(s[VX], s[VY], s[VZ], acc, s[ZPD], zpdd, force, s[ZPD] ** 2)
 
 
 def stance_rhs(s, foot, platform):
     """Time derivative of the IP stance state."""
-    k, b, mu = platform_constants(platform)
-    return _rhs(s, foot, -b * s[ZPD] - k * s[ZP], mu)
+    force, zpdd = leg_force(s, foot, platform)
+    return _rhs(s, foot, force, zpdd)
 
 
 def prescribed_stance_rhs(s, foot, deck_acceleration):
@@ -144,7 +140,8 @@ def prescribed_stance_rhs(s, foot, deck_acceleration):
     sent for the coupling step, and the deck's response to everyone's feet
     arrives with the next deck state.
     """
-    return _rhs(s, foot, deck_acceleration, 0.0)
+    force, zpdd = constraint_force(s, foot, deck_acceleration, 0.0)
+    return _rhs(s, foot, force, zpdd)
 
 
 def leg_length_rate(s, foot):

@@ -168,7 +168,6 @@ class CrowdRecorder(Node):
             raise RecorderError('set the output directory: -p output:=DIR')
         self.bag = bag = BagWriter(Path(output))
         self.finished = False
-        self.last_message = time.monotonic()
         self.subs = []
         for topic in topics.TOPICS:
             if topic.name in bag.connections:
@@ -179,7 +178,6 @@ class CrowdRecorder(Node):
     def _writer_for(self, topic):
         def on_message(cdr: bytes):
             self.bag.write(topic.name, cdr)
-            self.last_message = time.monotonic()
             if topic.name == topics.EVENTS.name:
                 msg = deserialize_message(cdr, DiagnosticArray)
                 if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED
@@ -203,11 +201,19 @@ def main(argv=None):
     try:
         while not (stop.requested or node.finished):
             executor.spin_once(timeout_sec=0.1)
-        # Drain what is still queued: stop after `drain` seconds without a message.
-        node.last_message = time.monotonic()
+        # Drain what is still queued: stop after `drain` seconds of waits that found no
+        # message.  Quiet time is counted from empty waits only: a process descheduled
+        # under load must still take what queued up meanwhile (counting wall-clock time
+        # since the last message lost the last ~0.8 s of a run once).
         deadline = time.monotonic() + 30.0
-        while time.monotonic() - node.last_message < drain and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
+        quiet_since = None
+        while time.monotonic() < deadline:
+            if executor.spin_once(timeout_sec=0.05):
+                quiet_since = None
+                continue
+            quiet_since = quiet_since or time.monotonic()
+            if time.monotonic() - quiet_since >= drain:
+                break
     finally:
         bag.close()
         print(f'crowd_recorder: wrote {bag.count} messages to {bag_file(bag.directory)}',
