@@ -105,3 +105,15 @@ def test_scenario_analysis_and_report_need_no_rclpy():
     r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == '[]'
+
+
+def test_the_report_plot_takes_a_stride_at_the_last_step(tmp_path):
+    import numpy as np
+
+    from crowdbridge_bringup import report
+    t = np.arange(0, 10.0, 0.01)
+    row = np.zeros(9)
+    run = report.RunData(t, 0.01 * np.sin(t), 0.01 * np.cos(t), -0.01 * np.sin(t), t,
+                         np.full(t.size, 2), np.zeros(t.size), 6.47, 2,
+                         strides=[(0.5, 'ped_0000', row), (t[-1], 'ped_0001', row)])
+    assert report.plot(run, tmp_path / 'r.png').stat().st_size > 10_000

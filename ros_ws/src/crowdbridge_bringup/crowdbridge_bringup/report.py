@@ -238,7 +238,7 @@ def plot(run: RunData, path: Path, title: str = '') -> Path:
         cot = np.array([x[2][i] for x in run.strides])
         axes[3].plot(t, cot, '.', ms=1.5, color='0.4', alpha=0.5, label='each stride')
         edges = np.linspace(run.t[0], run.t[-1], 41)
-        k = np.digitize(t, edges)
+        k = np.clip(np.digitize(t, edges), 1, len(edges) - 1)   # the last edge closes a bin
         centres = [(edges[j - 1] + edges[j]) / 2 for j in sorted(set(k))]
         axes[3].plot(centres, [np.mean(cot[k == j]) for j in sorted(set(k))], color='C1',
                      lw=1.5, label='mean')
