@@ -1,5 +1,7 @@
 """The per-step messages written and read as CDR bytes, against rclpy's own codec."""
 
+import os
+
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
@@ -147,3 +149,21 @@ def test_per_walker_foot_force_round_trips():
     back = deserialize_message(serialize_message(msg), WrenchStamped)
     assert back.wrench.force.y == 10.0 and back.wrench.torque.y == -0.5
     assert read_foot_force(back) == ('ped_0042', 3_000_000_010, 10.0, -0.5)
+
+
+def test_nodes_load_the_fastdds_profile_unless_the_user_set_one(monkeypatch):
+    import xml.etree.ElementTree as ET
+
+    from crowdbridge_protocol import qos
+    ns = {'d': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(qos.FASTDDS_PROFILE).getroot()
+    period = root.find('.//d:data_writer/d:times/d:heartbeatPeriod', ns)
+    assert int(period.find('d:sec', ns).text) == 0
+    assert int(period.find('d:nanosec', ns).text) <= 100_000_000     # well within the drain
+    for var in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE'):
+        monkeypatch.delenv(var, raising=False)
+    qos.use_fastdds_profile()
+    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == str(qos.FASTDDS_PROFILE)
+    monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', '/somewhere/mine.xml')
+    qos.use_fastdds_profile()
+    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == '/somewhere/mine.xml'

@@ -60,7 +60,7 @@ def _host_params(tmp_path, **host):
 @pytest.mark.parametrize('host, code, message', [
     ({'coupling_step': 0.0}, 2, 'coupling_step must be >= 1e-06 s'),
     ({'model': 'teleporter'}, 2, "unknown walker model 'teleporter'"),
-    ({}, 3, 'the bridge never subscribed'),
+    ({}, 3, 'the bridge (and recorder) were not connected'),
 ])
 def test_a_host_tells_a_parameter_error_from_a_discovery_timeout(domain, tmp_path, host, code,
                                                                   message):

@@ -24,6 +24,8 @@ def test_the_resolved_file_is_a_scenario_that_resolves_to_itself(tmp_path):
     assert again.resolved is not None and again.pedestrians == 12 and again.per_process == 5
     assert again.duration == 3.0 and again.model == 'oscillator'
     assert scenario.resolve(again, tmp_path / 'rec') == params
+    # 12 walkers, 5 per host: the recorder waits for 3 hosts' writers
+    assert params['/crowd_recorder']['ros__parameters']['expected_hosts'] == 3
     unrecorded = scenario.resolve(again, None)
     assert '/crowd_recorder' not in unrecorded
     assert unrecorded['/bridge']['ros__parameters']['expect_recorder'] is False

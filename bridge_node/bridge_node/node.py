@@ -34,7 +34,7 @@ from crowdbridge_protocol.codec import DeckWriter, ForceBatchReader, read_foot_f
 from crowdbridge_protocol.deck_motion import DeckSample
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
-from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
+from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner, leave_after_readers
 
 from .deck import DeckParameters
 from .master import DeckMaster, Event, motion_from, roster_from
@@ -227,6 +227,7 @@ class BridgeNode(Node):
 
 def main(argv=None):
     """Entry script ``bridge_node``."""
+    qos.use_fastdds_profile()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     try:
@@ -254,11 +255,10 @@ def main(argv=None):
             executor.spin_once(timeout_sec=0.0 if node.master.complete else 0.1)
             node.check_progress()
     summary = node.finish()
-    # Give reliable writers a moment to deliver the last samples.
-    end = time.monotonic() + 0.3
-    while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.05)
     print('SUMMARY ' + json.dumps(summary), flush=True)
+    if rc == EXIT_OK:
+        leave_after_readers(node, [node.batch_sub, node.single_sub],
+                            [node.deck_pub, node.events_pub])
     node.destroy_node()
     rclpy.try_shutdown()
     return rc

@@ -2,14 +2,23 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from .topics import STREAM_DEPTH, Topic
 
+# TRANSIENT_LOCAL: DDS matches a writer and a reader from each side
+# separately, and a VOLATILE reader drops what a writer sent before the
+# reader's side had matched it.  The bridge starts when its side has matched
+# every host, so with VOLATILE a host matched only one way lost the first
+# deck state now and then (its walkers were then declared lost at step 0).
+# A TRANSIENT_LOCAL reader is sent the writer's history once matched.
 STREAM_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # rclpy's time source takes /clock best effort, depth 1
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -31,3 +40,18 @@ LEAN_NODE = {
     'enable_rosout': False,
     'parameter_overrides': [Parameter('start_type_description_service', value=False)],
 }
+
+
+#: Fast DDS XML settings of every node (a 50 ms writer heartbeat; the file says why)
+FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
+_PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def use_fastdds_profile() -> None:
+    """Point Fast DDS at :data:`FASTDDS_PROFILE`; call before ``rclpy.init``.
+
+    A profile file the user has set already is left as it is (it then
+    decides the heartbeat period).
+    """
+    if not any(os.environ.get(v) for v in _PROFILE_VARIABLES):
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(FASTDDS_PROFILE)

@@ -15,6 +15,7 @@ single-threaded executor.
 from __future__ import annotations
 
 import signal
+import time
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
@@ -61,3 +62,32 @@ class StopRequest:
 
     def __bool__(self) -> bool:
         return self.requested
+
+
+#: how long a node that is done waits for its readers to leave, s
+LEAVE_TIMEOUT_S = 10.0
+
+
+def leave_after_readers(node, subscriptions, publishers,
+                        timeout_s: float = LEAVE_TIMEOUT_S) -> bool:
+    """End of a run: drop our readers, then wait until nobody reads our writers.
+
+    Fast DDS removes a writer's samples from a reader's history when the
+    writer leaves, read or not: a host that exited as soon as the run was
+    over took its last replies out of a busy recorder's queue (a tail of
+    ~1 s was missing from 1 recording in 4).  So every node, once done,
+    destroys its own subscriptions (it needs nothing more) and stays until
+    each of its publishers has no subscriber left: the recorder leaves
+    last, after draining.  ``timeout_s`` bounds the wait (a killed
+    process's readers stay matched until DDS notices it is gone).
+    Returns False on timeout.
+    """
+    for sub in subscriptions:
+        if sub is not None:
+            node.destroy_subscription(sub)
+    end = time.monotonic() + timeout_s
+    while any(pub.get_subscription_count() > 0 for pub in publishers):
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.01)
+    return True

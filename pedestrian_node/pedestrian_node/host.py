@@ -35,7 +35,7 @@ from crowdbridge_protocol.codec import ForceBatchWriter, read_deck
 from crowdbridge_protocol.deck_motion import DeckSample, amplitude_and_phase
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
-from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
+from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner, leave_after_readers
 
 from .crowd_host import CrowdHost
 from .models import model_class
@@ -84,8 +84,7 @@ class HostNode(Node):
         self.deck_sub = self.create_subscription(JointTrajectory, topics.DECK.name,
                                                  self._on_deck, qos.profile(topics.DECK),
                                                  raw=True)
-        self.events_sub = self.create_subscription(DiagnosticArray, topics.EVENTS.name,
-                                                   self._on_events, qos.profile(topics.EVENTS))
+        self.events_sub = None       # subscribed last: it tells the bridge we are ready
         # falls (biped walkers) and completed strides, for the recording
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS.name,
                                                 qos.profile(topics.EVENTS))
@@ -95,20 +94,31 @@ class HostNode(Node):
         self.finished = False
         self._reply = ForceBatchWriter(self.get_name())   # name bytes kept between steps
 
-    def wait_for_subscribers(self, stop) -> bool:
-        """Before the first reply: the bridge (and recorder) must match our publisher.
+    def connected(self) -> bool:
+        """Our side of every match: the bridge's deck, the bridge (and recorder) on our topics."""
+        recorder = max(self.expected_subscribers - 1, 0)     # beside the bridge
+        return (self.deck_sub.get_publisher_count() >= 1
+                and self.force_pub.get_subscription_count() >= self.expected_subscribers
+                and self.strides_pub.get_subscription_count() >= recorder
+                and self.events_pub.get_subscription_count() >= recorder)
 
-        VOLATILE samples written before matching are not delivered.  Deck
-        states that arrive meanwhile wait in the subscription's history.
+    def wait_until_ready(self, stop) -> bool:
+        """Wait for our side of discovery, then announce it by subscribing to /crowd/events.
+
+        DDS matches a writer and a reader from each side on its own, so the
+        bridge's count of deck readers can include us before our reader has
+        matched its writer.  The bridge starts only when /crowd/events has
+        every host and the recorder as readers, and we create that reader
+        last: by then the first deck state reaches us as it is sent, and our
+        first reply reaches the bridge and the recorder.
         """
         start = time.monotonic()
-        recorder = max(self.expected_subscribers - 1, 0)     # beside the bridge
-        while (self.force_pub.get_subscription_count() < self.expected_subscribers
-               or self.strides_pub.get_subscription_count() < recorder
-               or self.events_pub.get_subscription_count() < recorder):
+        while not self.connected():
             if stop() or time.monotonic() - start > self.discovery_timeout:
                 return False
             time.sleep(0.01)
+        self.events_sub = self.create_subscription(DiagnosticArray, topics.EVENTS.name,
+                                                   self._on_events, qos.profile(topics.EVENTS))
         return True
 
     def _on_deck(self, data: bytes):
@@ -173,6 +183,7 @@ def fall_message(t_ns: int, falls, deck_state, deck_natural_frequency) -> Diagno
 
 def main(argv=None):
     """Entry script ``pedestrian_node``: one host process."""
+    qos.use_fastdds_profile()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     try:
@@ -181,16 +192,18 @@ def main(argv=None):
         print(f'pedestrian_node: error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_BAD_PARAMETER
-    executor = SubscriptionSpinner(host.context, [host.deck_sub, host.events_sub])
     rc = EXIT_OK
-    if not host.wait_for_subscribers(lambda: stop.requested):
+    if not host.wait_until_ready(lambda: stop.requested):
         if not stop.requested:
-            print(f'pedestrian_node: error: the bridge never subscribed to our foot forces '
+            print(f'pedestrian_node: error: the bridge (and recorder) were not connected '
                   f'within {host.discovery_timeout:g} s', file=sys.stderr)
             rc = EXIT_DISCOVERY
     else:
+        executor = SubscriptionSpinner(host.context, [host.deck_sub, host.events_sub])
         while not (host.finished or stop.requested):
             executor.spin_once(timeout_sec=0.1)
+        leave_after_readers(host, [host.deck_sub, host.events_sub],
+                            [host.force_pub, host.strides_pub, host.events_pub])
     for w in host.walker_nodes:
         w.destroy_node()
     host.destroy_node()

@@ -111,6 +111,7 @@ class Run:
         self.procs: dict[str, subprocess.Popen] = {}
         self.pgid = None
         self.summary = {}
+        self.stepping = False          # the bridge has sent step 0
         self.messages: list[str] = []
 
     def _spawn(self, name, argv, **kw):
@@ -190,7 +191,7 @@ class Run:
         reader = threading.Thread(target=lambda: lines.extend(_lines(bridge.stdout, bar, self)),
                                   daemon=True)
         reader.start()
-        interrupted = False
+        interrupted = aborted = False
         reported_dead = set()
         while bridge.poll() is None:
             if stop.is_set() and not interrupted:
@@ -202,8 +203,15 @@ class Run:
                     reported_dead.add(name)
                     if p.returncode != 0:
                         self.messages.append(f'{name} exited with {_status(p.returncode)}')
-                        self.log(f'crowdbridge: {name} exited with {_status(p.returncode)}; '
-                                 'the bridge will declare its walkers lost')
+                        if self.stepping:
+                            self.log(f'crowdbridge: {name} exited with {_status(p.returncode)}; '
+                                     'the bridge will declare its walkers lost')
+                        elif not aborted:
+                            # the bridge would wait out its discovery timeout for it
+                            aborted = True
+                            self.log(f'crowdbridge: {name} exited with {_status(p.returncode)} '
+                                     'before the run started; stopping')
+                            bridge.send_signal(signal.SIGINT)
             time.sleep(0.05)
         reader.join(timeout=5)
         if bar is not None:
@@ -258,6 +266,7 @@ class Run:
 def _lines(stream, bar, run):
     for line in stream:
         if line.startswith('PROGRESS '):
+            run.stepping = True
             if bar is not None:
                 bar.n = float(line.split()[1])
                 bar.refresh()

@@ -166,14 +166,39 @@ class CrowdRecorder(Node):
         self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
         if not output:
             raise RecorderError('set the output directory: -p output:=DIR')
+        hosts = int(self.declare_parameter('expected_hosts', 0).value)
         self.bag = bag = BagWriter(Path(output))
         self.finished = False
+        # The writers each reader must have matched (our side) before the run
+        # starts: the bridge's deck and events, every host's foot forces,
+        # strides and events.  Foreign walkers' /crowd/foot_force is not counted.
+        self.expected_writers = {topics.DECK.name: 1, topics.FOOT_FORCES.name: hosts,
+                                 topics.STRIDES.name: hosts, topics.EVENTS.name: 1 + hosts}
         self.subs = []
         for topic in topics.TOPICS:
-            if topic.name in bag.connections:
-                self.subs.append(self.create_subscription(
-                    topics.message_class(topic.type), topic.name, self._writer_for(topic),
-                    qos.profile(topic), raw=True))
+            if topic.name in bag.connections and topic.name != topics.EVENTS.name:
+                self._subscribe(topic)
+
+    def _subscribe(self, topic):
+        self.subs.append(self.create_subscription(
+            topics.message_class(topic.type), topic.name, self._writer_for(topic),
+            qos.profile(topic), raw=True))
+
+    def connected(self) -> bool:
+        """Our side of the match with every writer we expect."""
+        return all(sub.get_publisher_count() >= self.expected_writers.get(sub.topic_name, 0)
+                   for sub in self.subs)
+
+    def announce_ready(self) -> None:
+        """Subscribe to /crowd/events last: the bridge waits for that reader to start.
+
+        DDS matches each side on its own; the bridge's count of our readers
+        says nothing of ours of its writers.  Subscribing to the events only
+        once our other readers have matched their writers makes the bridge's
+        count of events readers mean "the recorder is ready".
+        """
+        if topics.EVENTS.name in self.bag.connections:
+            self._subscribe(topics.EVENTS)
 
     def _writer_for(self, topic):
         def on_message(cdr: bytes):
@@ -188,6 +213,7 @@ class CrowdRecorder(Node):
 
 def main(argv=None):
     """Entry script ``crowd_recorder``: ``crowd_recorder --ros-args -p output:=DIR``."""
+    qos.use_fastdds_profile()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     try:
@@ -197,8 +223,11 @@ def main(argv=None):
         rclpy.try_shutdown()
         return 2
     bag, drain = node.bag, node.drain_seconds
-    executor = SubscriptionSpinner(node.context, node.subs)
     try:
+        while not (stop.requested or node.connected()):
+            time.sleep(0.01)
+        node.announce_ready()
+        executor = SubscriptionSpinner(node.context, node.subs)
         while not (stop.requested or node.finished):
             executor.spin_once(timeout_sec=0.1)
         # Drain what is still queued: stop after `drain` seconds of waits that found no

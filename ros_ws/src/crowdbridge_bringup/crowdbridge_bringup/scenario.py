@@ -443,7 +443,9 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
             values['leave_time'] = topics.STAYS
         params[f'/crowd/{w["name"]}'] = {'ros__parameters': values}
     if recording:
-        params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {'output': str(record_dir)}}
+        params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
+            'output': str(record_dir),
+            'expected_hosts': sum(k.startswith('/crowd/host_') for k in params)}}
     return params
 
 
@@ -534,7 +536,9 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
         if key.startswith('/crowd/host_'):
             section['ros__parameters']['expected_force_subscribers'] = 2 if recording else 1
     if recording:
-        params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {'output': str(record_dir)}}
+        params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
+            'output': str(record_dir),
+            'expected_hosts': sum(k.startswith('/crowd/host_') for k in params)}}
     return params
 
 
