@@ -229,3 +229,22 @@ def walk_on(c, seconds, start):
         strides += [(k, i, row) for i, row in zip(*r.strides, strict=True)]
         falls += r.falls
     return strides, falls
+
+
+def test_the_crowds_numpy_stance_is_the_optimizers_stance():
+    from pedestrian_node.gait import biped
+    from pedestrian_node.walker import stance
+    rng = np.random.default_rng(3)
+    n = 50
+    s = rng.normal(0.0, 0.3, (biped.NX, n))
+    s[biped.Y] = 0.95 + 0.03 * rng.standard_normal(n)       # a body above its foot
+    foot = rng.normal(0.0, 0.2, (2, n))
+    acc = rng.normal(0.0, 0.5, n)
+    dt = rng.uniform(0.0, 0.05, n)
+    np.testing.assert_allclose(stance.step(s, foot, acc, dt),
+                               biped.prescribed_stance_step(s, foot, acc, dt),
+                               rtol=1e-13, atol=1e-13)
+    force, _ = biped.constraint_force(s, foot, acc, 0.0)
+    np.testing.assert_allclose(stance.leg_force(s, foot, acc), force, rtol=1e-13, atol=1e-13)
+    for mine, theirs in zip(stance.leg(s, foot), biped.leg(s, foot), strict=True):
+        np.testing.assert_array_equal(mine, theirs)

@@ -57,6 +57,7 @@ from crowdbridge_protocol import topics
 from ..gait import biped
 from ..gait import cost as metabolic
 from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, J, X, Y, Z
+from . import stance
 from .design import Controller
 
 SUBSTEPS = 1
@@ -255,7 +256,7 @@ class WalkerCrowd:
 
         # falls in stance: the leg would pull, or the body left the envelope
         still = live & ~self.fallen
-        force, _ = biped.constraint_force(s, self.foot, zpdd, 0.0)
+        force = stance.leg_force(s, self.foot, zpdd)
         r = self._r(np.ones(n, dtype=bool))
         pull = still & (force < 0.0)
         out = still & ~pull & ((s[Y] < MIN_HEIGHT) | (np.abs(r[2]) > MAX_LEAN) | (s[VX] <= 0.0))
@@ -282,15 +283,15 @@ class WalkerCrowd:
     # -- pieces -------------------------------------------------------------------
     def _r(self, mask):
         """Leg vectors; walkers outside ``mask`` get a unit vertical one (no division by 0)."""
-        r, _ = biped.leg(self.s, self.foot)
+        r, _ = stance.leg(self.s, self.foot)
         return np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))
 
     def _leg(self, mask):
         """Unit leg vector and leg-length rate (relative to the deck) of every walker."""
-        r, v_rel = biped.leg(self.s, self.foot)
+        r, v_rel = stance.leg(self.s, self.foot)
         r = np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))  # no division by 0
-        e = r / biped.norm(r)
-        return e, np.where(mask, biped.dot(v_rel, e), 0.0)
+        e = r / np.sqrt(np.sum(r * r, axis=0))
+        return e, np.where(mask, np.sum(v_rel * e, axis=0), 0.0)
 
     def _book(self, mask, impulse, ldot_minus, ldot_plus):
         """Book the work of impulses ``I (ldot_minus + ldot_plus) / 2`` by sign."""
@@ -304,7 +305,7 @@ class WalkerCrowd:
             idx = slice(None)
         s, foot, acc, sub = self.s[:, idx], self.foot[:, idx], zpdd[idx], dt[idx] / SUBSTEPS
         for _ in range(SUBSTEPS):
-            s = biped.prescribed_stance_step(s, foot, acc, sub)
+            s = stance.step(s, foot, acc, sub)
         frozen = self.fallen[idx] | (dt[idx] == 0.0)
         self.s[:, idx] = np.where(frozen, self.s[:, idx], s)   # in place: callers hold self.s
 
