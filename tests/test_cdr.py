@@ -167,3 +167,22 @@ def test_nodes_load_the_fastdds_profile_unless_the_user_set_one(monkeypatch):
     monkeypatch.setenv('FASTRTPS_DEFAULT_PROFILES_FILE', '/somewhere/mine.xml')
     qos.use_fastdds_profile()
     assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] == '/somewhere/mine.xml'
+
+
+def test_a_stride_table_is_the_joint_trajectory_rclpy_reads():
+    from pedestrian_node.host import stride_message
+
+    from crowdbridge_protocol import topics
+    k = len(topics.STRIDE_FIELDS)
+    rows = np.arange(3 * k, dtype=float).reshape(3, k) / 7.0
+    strides = [('ped_0001', rows[0]), ('walker_of_a_longer_name', rows[1]), ('p', rows[2])]
+    msg = deserialize_message(stride_message(12_345_000_001, 'host_007', strides),
+                              JointTrajectory)
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345_000_001)
+    assert msg.header.frame_id == 'host_007'
+    assert list(msg.joint_names) == [name for name, _ in strides]
+    assert len(msg.points) == k
+    for j, point in enumerate(msg.points):
+        assert list(point.positions) == rows[:, j].tolist()
+        assert not (list(point.velocities) or list(point.accelerations) or list(point.effort))
+    assert deserialize_message(stride_message(0, 'h', []), JointTrajectory).joint_names == []

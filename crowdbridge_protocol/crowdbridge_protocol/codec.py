@@ -283,6 +283,34 @@ class DeckWriter:
         return bytes(self._buf)
 
 
+def encode_table(stamp_ns: int, frame_id: str, names, table) -> bytes:
+    """A ``JointTrajectory`` table: ``joint_names`` the rows, ``points[j].positions`` column j.
+
+    ``table`` is (len(names), k): k points, each with the positions of every
+    name and no velocities, accelerations, efforts or time.  Written as CDR
+    directly: rclpy's conversion of k points cost ~0.35 ms a message.
+    """
+    table = np.asarray(table, dtype='<f8')
+    if table.ndim != 2 or table.shape[0] != len(names):
+        raise ValueError(f'a table of {len(names)} rows must be 2-D, got shape {table.shape}')
+    t = _Template()
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    t.buf.extend(_STAMP.pack(sec, nanosec))
+    t.string(frame_id)
+    t.u32(len(names))
+    for name in names:
+        t.string(name)
+    t.u32(table.shape[1])
+    for column in table.T:
+        at = t.float64s(len(column))
+        t.buf[at:at + 8 * len(column)] = column.tobytes()
+        for _ in range(3):                       # velocities, accelerations, effort
+            t.float64s(0)
+        t.u32(0)                                 # time_from_start.sec
+        t.u32(0)                                 # time_from_start.nanosec
+    return bytes(t.buf)
+
+
 def _first_float64(data: bytes, offset: int) -> tuple[float | None, int]:
     """The first element of a float64 sequence at ``offset`` (None if empty), and its end."""
     offset = _align(offset, 4)

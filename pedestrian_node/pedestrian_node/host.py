@@ -28,10 +28,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 from crowdbridge_protocol import qos, topics
-from crowdbridge_protocol.codec import ForceBatchWriter, read_deck
+from crowdbridge_protocol.codec import ForceBatchWriter, encode_table, read_deck
 from crowdbridge_protocol.deck_motion import DeckSample, amplitude_and_phase
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
@@ -148,20 +148,15 @@ class HostNode(Node):
             self.finished = True
 
 
-def stride_message(t_ns: int, host: str, strides) -> JointTrajectory:
-    """Completed strides as a table: ``joint_names`` the walkers, ``points[j]`` field j.
+def stride_message(t_ns: int, host: str, strides) -> bytes:
+    """Completed strides as a serialised table: ``joint_names`` the walkers, ``points[j]`` field j.
 
     ``points[j].positions[i]`` is ``topics.STRIDE_FIELDS[j]`` of walker
     ``joint_names[i]`` (msgs_doc/crowd__strides.md).
     """
-    msg = JointTrajectory()
-    topics.ns_to_stamp(t_ns, msg.header.stamp)
-    msg.header.frame_id = host
-    msg.joint_names = [name for name, _ in strides]
+    names = [name for name, _ in strides]
     table = np.array([row for _, row in strides], dtype=float)
-    msg.points = [JointTrajectoryPoint(positions=table[:, j].tolist())
-                  for j in range(len(topics.STRIDE_FIELDS))]
-    return msg
+    return encode_table(t_ns, host, names, table.reshape(len(names), len(topics.STRIDE_FIELDS)))
 
 
 def fall_message(t_ns: int, falls, deck_state, deck_natural_frequency) -> DiagnosticArray:

@@ -58,6 +58,7 @@ from ..gait import biped
 from ..gait import cost as metabolic
 from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, J, X, Y, Z
 from . import stance
+from .cycle import sampled_step
 from .design import Controller
 
 SUBSTEPS = 1
@@ -129,6 +130,10 @@ class WalkerCrowd:
         self.work_neg = np.zeros(n)
         self.swing = np.zeros(n)
         self.clock = np.zeros(n)               # walker time since joining
+        # the canonical steps walkers start from, built now rather than at the first
+        # coupling step (a co-simulation's stepping paid ~40 ms per distinct gait there)
+        for c in controllers:
+            sampled_step(c.gait)
 
     def _adopt(self, idx):
         """Walkers ``idx`` take the nominal step and feedback of their ``gait_index``."""
@@ -168,7 +173,6 @@ class WalkerCrowd:
         velocity added, most walkers fell within four steps on a 70 mm sway at
         1 Hz; this way none did.)
         """
-        from .cycle import sampled_step
         idx = np.atleast_1d(idx)
         for g in np.unique(self.gait_index[idx]):
             group = idx[self.gait_index[idx] == g]
