@@ -170,9 +170,8 @@ def test_nodes_load_the_fastdds_profile_unless_the_user_set_one(monkeypatch):
 
 
 def test_a_stride_table_is_the_joint_trajectory_rclpy_reads():
-    from pedestrian_node.host import stride_message
-
     from crowdbridge_protocol import topics
+    from pedestrian_node.host import stride_message
     k = len(topics.STRIDE_FIELDS)
     rows = np.arange(3 * k, dtype=float).reshape(3, k) / 7.0
     strides = [('ped_0001', rows[0]), ('walker_of_a_longer_name', rows[1]), ('p', rows[2])]

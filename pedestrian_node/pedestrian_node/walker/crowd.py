@@ -369,39 +369,36 @@ class WalkerCrowd:
         self.pending_impulse[ev] += heel       # booked when the true ldot_plus is seen
         self.pending_ldot[ev] = ldot
         self.sigma[ev] = -sig
-        for j, i in enumerate(ev):
-            if not ok[j]:
-                falls.append((i, 'foot_placement'))
-            elif pull[j]:
-                falls.append((i, 'leg_pull'))
-        for i, _ in falls:
-            self.fallen[i] = True
+        falls = [(i, 'foot_placement') for i in ev[~ok]]
+        falls += [(i, 'leg_pull') for i in ev[ok & pull]]
+        self.fallen[ev[~ok | pull]] = True
         # a stride ends at every heel-strike onto the walker's first side
         done = ev[(self.sigma[ev] == self.first_side[ev]) & ~self.fallen[ev]]
         t_now = self.clock[done] + self.step_time[done] - self.tau[done]
-        for i, t in zip(done, t_now, strict=True):
-            if self.stride_open[i]:
-                strides_w.append(i)
-                strides_v.append(self._stride_stats(i, t, deck_phase))
-            self.stride_open[i] = True
-            self.stride_t[i] = t
-            self.stride_x[i] = s[X, i]
-            self.stride_j[i] = s[J, i]
-            self.work_pos[i] = self.work_neg[i] = self.swing[i] = 0.0
+        closed = self.stride_open[done]
+        if closed.any():
+            strides_w.extend(done[closed].tolist())
+            strides_v.extend(self._stride_stats(done[closed], t_now[closed], deck_phase))
+        self.stride_open[done] = True
+        self.stride_t[done] = t_now
+        self.stride_x[done] = s[X, done]
+        self.stride_j[done] = s[J, done]
+        self.work_pos[done] = self.work_neg[done] = self.swing[done] = 0.0
         return falls
 
     def _stride_stats(self, i, t, deck_phase):
+        """The STRIDE_FIELDS rows of walkers ``i`` whose strides end at times ``t``."""
         s = self.s
         stride_time = t - self.stride_t[i]
         length = s[X, i] - self.stride_x[i]
-        terms = {'resting': metabolic.resting(stride_time),
-                 'stance_work': metabolic.stance_work(self.work_pos[i], self.work_neg[i]),
-                 'stance_force': metabolic.stance_force(s[J, i] - self.stride_j[i]),
-                 'swing': self.swing[i]}
-        width = abs(self.foot[1, i] - self.swing_from[1, i])
-        cot = sum(terms.values()) / length
-        return [stride_time, length, width, cot, *(v / length for v in terms.values()),
-                deck_phase]
+        terms = [metabolic.resting(stride_time),
+                 metabolic.stance_work(self.work_pos[i], self.work_neg[i]),
+                 metabolic.stance_force(s[J, i] - self.stride_j[i]),
+                 self.swing[i]]
+        width = np.abs(self.foot[1, i] - self.swing_from[1, i])
+        cot = sum(terms) / length
+        return np.column_stack([stride_time, length, width, cot, *(v / length for v in terms),
+                                np.full(len(i), deck_phase)])
 
 
 def _unit_leg(s, foot):
