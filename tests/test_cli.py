@@ -15,6 +15,8 @@ from conftest import run_crowdbridge, write_scenario
     (['--duration', '0'], 'duration must be > 0 s'),
     (['--duration', '-3'], 'duration must be > 0 s'),
     (['--domain-id', '300'], '--domain-id must be 0..101'),
+    (['--pedestrians', '2', '--foreign-walkers', 'ped_0007'],
+     "foreign walkers ['ped_0007'] are not in the crowd (ped_0000 ... ped_0001)"),
 ])
 def test_bad_run_options(tmp_path, args, message):
     out = tmp_path / 'run'
@@ -46,6 +48,7 @@ def test_bad_run_options(tmp_path, args, message):
     ('/crowd: {ros__parameters: {model: biped, walkers: {gait_mode: dance}}}',
      "unknown gait_mode 'dance'"),
     ('/crowd: {ros__parameters: {model: biped, walkers: {gait: 7}}}', 'must be a word'),
+    ('/crowd: {ros__parameters: {foreign_walkers: ped_0000}}', 'must be a list of walker names'),
 ])
 def test_bad_scenarios(tmp_path, text, message):
     sc = write_scenario(tmp_path / 'bad.yaml', text + '\n')

@@ -1,10 +1,13 @@
 """Whole runs over real DDS: physics, determinism, recording, scale and faults."""
 
+import math
 import os
 import signal
 import subprocess
+import sys
 import time
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -229,3 +232,36 @@ def test_a_run_repeats_from_its_own_directory(domain, tmp_path):
     assert deck_payloads(again) == deck_payloads(first) and len(deck_payloads(first)) == 200
     assert (again / 'scenario.yaml').read_text() == \
         (first / 'scenario.yaml').read_text().replace(str(first), str(again))
+
+
+def test_a_walker_of_ones_own_started_late_is_waited_for(domain, tmp_path):
+    """A node written from msgs_doc alone answers for ped_0000; it starts after the bridge."""
+    out = tmp_path / 'foreign'
+    p = subprocess.Popen(crowdbridge_cmd('run', '--pedestrians', 1, '--foreign-walkers',
+                                         'ped_0000', '--duration', 2, '--record', out,
+                                         '--no-progress'),
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    walker = None
+    try:
+        time.sleep(2.0)                   # the bridge is up and waiting by now, or soon
+        walker = subprocess.Popen([sys.executable, str(Path(__file__).parent / 'nodes' /
+                                                       'foreign_walker.py'), 'ped_0000', '10'])
+        stdout, stderr = p.communicate(timeout=300)
+        walker.wait(timeout=60)
+    finally:
+        p.kill()
+        if walker is not None:
+            walker.kill()
+    assert p.returncode == 0, stderr
+    assert 'waiting for 1 foreign walker(s) (ped_0000)' in stderr
+    run = report.load_run(out)
+    assert run.t.size == 200 and np.all(run.crowd_size == 1)
+    # the deck's exact response to a constant 10 N from rest (m y'' + c y' + k y = F)
+    d = DeckParameters()
+    w0, zeta = d.natural_frequency, d.damping_ratio
+    wd = w0 * math.sqrt(1 - zeta ** 2)
+    t = run.t
+    y = 10.0 / d.stiffness * (1 - np.exp(-zeta * w0 * t) * (
+        np.cos(wd * t) + zeta / math.sqrt(1 - zeta ** 2) * np.sin(wd * t)))
+    np.testing.assert_allclose(run.position, y, rtol=1e-9, atol=1e-15)
+    assert processes_in_domain(domain) == []

@@ -69,6 +69,10 @@ class BridgeNode(Node):
                                  p['initial_displacement'], p['initial_velocity'],
                                  motion_from(p))
         self.expected_hosts = p['expected_hosts']
+        self.foreign_walkers = list(p['foreign_walkers'] or [])
+        unknown = sorted(set(self.foreign_walkers) - set(names or []))
+        if unknown:
+            raise ParameterError(f'foreign_walkers {", ".join(unknown[:5])} are not in the roster')
         self.expect_recorder = p['expect_recorder']
         self.loss_timeout = p['loss_timeout']
         self.discovery_timeout = p['discovery_timeout']
@@ -117,6 +121,7 @@ class BridgeNode(Node):
         readers = self.expected_hosts + (1 if self.expect_recorder else 0)
         return (self.deck_pub.get_subscription_count() >= readers
                 and self.batch_sub.get_publisher_count() >= self.expected_hosts
+                and self.single_sub.get_publisher_count() >= len(self.foreign_walkers)
                 and self.events_pub.get_subscription_count() >= readers)
 
     def wait_for_discovery(self, executor) -> bool:
@@ -246,7 +251,9 @@ def main(argv=None):
             print(f'bridge_node: error: discovery incomplete after {node.discovery_timeout:g} s '
                   f'(deck subscribers {node.deck_pub.get_subscription_count()}, '
                   f'foot-force publishers {node.batch_sub.get_publisher_count()}, '
-                  f'expected hosts {node.expected_hosts}, recorder {node.expect_recorder})',
+                  f'expected hosts {node.expected_hosts}, recorder {node.expect_recorder}, '
+                  f'foreign walkers {node.single_sub.get_publisher_count()} of '
+                  f'{len(node.foreign_walkers)})',
                   file=sys.stderr)
         rc = EXIT_DISCOVERY
     else:

@@ -51,6 +51,9 @@ BRIDGE_PARAMETERS = table(
       description='per roster entry: simulation time it steps off (-1: stays)'),
     P('expected_hosts', '1', 0, 0.0, True, 'pedestrian host processes to wait for', kind=int,
       scenario=False),
+    P('foreign_walkers', '', None, kind='strings', scenario=False,
+      description='roster walkers answered by nodes of their own on /crowd/foot_force, '
+                  'waited for before step 0'),
     P('expect_recorder', '', False, kind=bool, scenario=False,
       description='wait for crowd_recorder before step 0'),
 )

@@ -60,6 +60,13 @@ def _treadmill(text):
     return amplitude, frequency
 
 
+def _names(text):
+    names = [n.strip() for n in text.split(',') if n.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError('give walker names, e.g. ped_0000,ped_0001')
+    return tuple(names)
+
+
 def _add_run_options(p, sweep=False):
     p.add_argument('--scenario', type=Path, help='ROS 2 parameter YAML (see scenarios/)')
     if not sweep:
@@ -85,6 +92,11 @@ def _add_run_options(p, sweep=False):
     p.add_argument('--discovery-range', choices=['localhost', 'subnet'], default='localhost',
                    help='DDS discovery: localhost (default) or the subnet, for walkers on '
                         'other machines')
+    if not sweep:
+        p.add_argument('--foreign-walkers', type=_names, metavar='NAME[,NAME...]',
+                       help='walkers of the crowd answered by nodes of your own on '
+                            '/crowd/foot_force (msgs_doc/), not by a host; the bridge waits '
+                            'for them')
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
 
 
@@ -133,7 +145,8 @@ def load_scenario(args, pedestrians=None):
                if v is not None}
     return base.with_overrides(
         pedestrians=pedestrians, per_process=args.per_process, duration=args.duration,
-        seed=args.seed, model=args.model, deck=deck, walkers=walkers)
+        seed=args.seed, model=args.model, deck=deck, walkers=walkers,
+        foreign_walkers=getattr(args, 'foreign_walkers', None))
 
 
 def _domain_id(args):

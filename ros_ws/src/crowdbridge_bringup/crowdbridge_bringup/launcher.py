@@ -160,6 +160,13 @@ class Run:
                             + ['-r', f'host:__node:={name}'])
             bridge = self._spawn('bridge', executables['bridge_node'] + ros + self.bridge_args,
                                  stdout=subprocess.PIPE, text=True, bufsize=1)
+            foreign = params['/bridge']['ros__parameters'].get('foreign_walkers') or []
+            if foreign:
+                self.log(f'crowdbridge: waiting for {len(foreign)} foreign walker(s) '
+                         f'({", ".join(foreign[:5])}{" ..." if len(foreign) > 5 else ""}) '
+                         f'to answer /bridge/deck on /crowd/foot_force '
+                         f'(ROS_DOMAIN_ID={self.env.get("ROS_DOMAIN_ID", "0")}; '
+                         f'parameters in {params_file})')
             interrupted = self._follow_bridge(bridge, stop)
             self._stop_the_rest()
         finally:

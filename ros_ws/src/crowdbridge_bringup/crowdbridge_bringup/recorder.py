@@ -167,12 +167,14 @@ class CrowdRecorder(Node):
         if not output:
             raise RecorderError('set the output directory: -p output:=DIR')
         hosts = int(self.declare_parameter('expected_hosts', 0).value)
+        foreign = int(self.declare_parameter('expected_foreign_walkers', 0).value)
         self.bag = bag = BagWriter(Path(output))
         self.finished = False
         # The writers each reader must have matched (our side) before the run
         # starts: the bridge's deck and events, every host's foot forces,
-        # strides and events.  Foreign walkers' /crowd/foot_force is not counted.
+        # strides and events, every foreign walker's foot force.
         self.expected_writers = {topics.DECK.name: 1, topics.FOOT_FORCES.name: hosts,
+                                 topics.FOOT_FORCE.name: foreign,
                                  topics.STRIDES.name: hosts, topics.EVENTS.name: 1 + hosts}
         self.subs = []
         for topic in topics.TOPICS:

@@ -58,7 +58,7 @@ class ScenarioError(ParameterError):
 #: /bridge keys a scenario sets (the rest of the bridge's table is written by ``run``)
 BRIDGE_KEYS = {k: spec.kind for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
 RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float}
-CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers'}
+CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers', 'foreign_walkers'}
 ARRIVAL_KEYS = {'initial', 'batch', 'interval'}
 
 # Strogatz et al. (2005): Omega_i ~ N(Omega_0, sigma), sigma = 0.63 rad/s.
@@ -95,6 +95,7 @@ class Scenario:
     per_process: int = 1000
     arrival: Arrival = Arrival()
     walkers: dict = field(default_factory=dict)      # per-walker parameter specs
+    foreign_walkers: tuple = ()     # walkers answered by nodes of their own, not by hosts
     source: str = '<defaults>'
     resolved: dict | None = None    # a resolved parameter file, run as it is
 
@@ -218,6 +219,10 @@ def parse(doc, source='<scenario>') -> Scenario:
     if not isinstance(walkers, dict):
         raise ScenarioError(f'{source}: /crowd walkers must map parameter names to values')
     kw['walkers'] = walkers
+    foreign = crowd.get('foreign_walkers') or []
+    if not (isinstance(foreign, list) and all(isinstance(n, str) for n in foreign)):
+        raise ScenarioError(f'{source}: /crowd foreign_walkers must be a list of walker names')
+    kw['foreign_walkers'] = tuple(foreign)
     return validate(Scenario(deck=deck, source=source, **kw))
 
 
@@ -412,8 +417,15 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
         return _rerun(s, record_dir)
     deck = s.deck_parameters()
     walkers = [] if bridge_only else sample_crowd(s)
-    hosts = [] if bridge_only else [walkers[i:i + s.per_process]
-                                    for i in range(0, len(walkers), s.per_process)]
+    names = [w['name'] for w in walkers]
+    unknown = [n for n in s.foreign_walkers if n not in names]
+    if unknown:
+        raise ScenarioError(f'foreign walkers {few(unknown)} are not in the crowd '
+                            f'({names[0]} ... {names[-1]})' if names else
+                            f'foreign walkers {few(unknown)} but no crowd')
+    carried = [w for w in walkers if w['name'] not in s.foreign_walkers]
+    hosts = [] if bridge_only else [carried[i:i + s.per_process]
+                                    for i in range(0, len(carried), s.per_process)]
     recording = record_dir is not None
     bridge = {k: v if isinstance(v, str) else float(v) for k, v in s.deck.items()}
     bridge.update(synchronised_deck(s, walkers))
@@ -425,6 +437,8 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
                         for w in walkers],
         'expected_hosts': len(hosts), 'expect_recorder': recording,
     })
+    if s.foreign_walkers and not bridge_only:
+        bridge['foreign_walkers'] = list(s.foreign_walkers)
     if not walkers:  # ROS cannot type an empty list: leave the arrays out
         for k in ('roster', 'join_times', 'leave_times'):
             del bridge[k]
@@ -445,7 +459,9 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
     if recording:
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir),
-            'expected_hosts': sum(k.startswith('/crowd/host_') for k in params)}}
+            'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
+            'expected_foreign_walkers': len(
+                params['/bridge']['ros__parameters'].get('foreign_walkers') or [])}}
     return params
 
 
@@ -504,10 +520,12 @@ def parse_resolved(doc: dict, source: str) -> Scenario:
         model = models.pop() if models else 'oscillator'
         table = model_class(model).all_parameters()
         carried = [n for h in hosts.values() for n in h.get('walkers', [])]
+        foreign = list(bridge.get('foreign_walkers') or [])
         roster = bridge.get('roster', [])
-        if sorted(carried) != sorted(roster):
-            raise ScenarioError(f'{source}: the hosts carry {len(carried)} walkers, the '
-                                f'roster has {len(roster)}; they must be the same')
+        if sorted(carried + foreign) != sorted(roster):
+            raise ScenarioError(f'{source}: the hosts carry {len(carried)} walkers and '
+                                f'{len(foreign)} are foreign, the roster has {len(roster)}; '
+                                'they must be the same')
         for name in carried:
             key = f'/crowd/{name}'
             if key not in sections:
@@ -538,7 +556,9 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
     if recording:
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir),
-            'expected_hosts': sum(k.startswith('/crowd/host_') for k in params)}}
+            'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
+            'expected_foreign_walkers': len(
+                params['/bridge']['ros__parameters'].get('foreign_walkers') or [])}}
     return params
 
 
