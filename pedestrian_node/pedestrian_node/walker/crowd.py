@@ -2,8 +2,8 @@
 
 Each walker lives in its own units (its mass, leg length and ``sqrt(l/g)``);
 the arrays hold one column per walker and the stance dynamics of
-:mod:`..gait.biped` -- the optimizer's own functions, evaluated on numpy
-arrays -- run over all columns at once.  One
+:mod:`..gait.biped` (the optimizer's equations; written out in plain numpy in
+:mod:`.stance`, tested equal to them) run over all columns at once.  One
 coupling step ``[t_k, t_k + h)`` of :meth:`WalkerCrowd.advance`:
 
 1. **The deck it receives.**  The deck state at ``t_k`` replaces the walker's
@@ -54,7 +54,6 @@ import numpy as np
 
 from crowdbridge_protocol import topics
 
-from ..gait import biped
 from ..gait import cost as metabolic
 from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, J, X, Y, Z
 from . import stance
@@ -222,11 +221,11 @@ class WalkerCrowd:
         s[ZP, live] = zp[live]
         s[ZPD, live] = zpd[live]
         vz0 = s[VZ].copy()
-        e, ldot = self._leg(live)
+        e, ldot, r_len = self._leg(live)
         self._book(live, self.pending_impulse, self.pending_ldot, ldot)
         self.pending_impulse[live] = 0.0
         idx = np.flatnonzero(live)
-        r_len = np.linalg.norm(self._r(live), axis=0)[idx]
+        r_len = r_len[idx]
         s[X, idx] = self.foot[0, idx] + (s[X, idx] - self.foot[0, idx]) / r_len
         s[Y, idx] = s[Y, idx] / r_len
         lat = self.foot[1, idx] + s[ZP, idx]
@@ -260,8 +259,8 @@ class WalkerCrowd:
 
         # falls in stance: the leg would pull, or the body left the envelope
         still = live & ~self.fallen
-        force = stance.leg_force(s, self.foot, zpdd)
-        r = self._r(np.ones(n, dtype=bool))
+        r, v = stance.leg(s, self.foot)
+        force = s[Y] - (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + r[2] * zpdd
         pull = still & (force < 0.0)
         out = still & ~pull & ((s[Y] < MIN_HEIGHT) | (np.abs(r[2]) > MAX_LEAN) | (s[VX] <= 0.0))
         for mask, why in ((pull, 'leg_pull'), (out, 'envelope')):
@@ -285,17 +284,13 @@ class WalkerCrowd:
                           [self.fall_reason[i] for i in sorted(set(fell))])
 
     # -- pieces -------------------------------------------------------------------
-    def _r(self, mask):
-        """Leg vectors; walkers outside ``mask`` get a unit vertical one (no division by 0)."""
-        r, _ = stance.leg(self.s, self.foot)
-        return np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))
-
     def _leg(self, mask):
-        """Unit leg vector and leg-length rate (relative to the deck) of every walker."""
+        """Unit leg vector, leg-length rate (relative to the deck) and length, every walker."""
         r, v_rel = stance.leg(self.s, self.foot)
         r = np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))  # no division by 0
-        e = r / np.sqrt(np.sum(r * r, axis=0))
-        return e, np.where(mask, np.sum(v_rel * e, axis=0), 0.0)
+        length = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+        e = r / length
+        return e, np.where(mask, v_rel[0] * e[0] + v_rel[1] * e[1] + v_rel[2] * e[2], 0.0), length
 
     def _book(self, mask, impulse, ldot_minus, ldot_plus):
         """Book the work of impulses ``I (ldot_minus + ldot_plus) / 2`` by sign."""
@@ -403,6 +398,6 @@ class WalkerCrowd:
 
 def _unit_leg(s, foot):
     """Unit leg vector and leg-length rate (relative to the deck) of walker columns ``s``."""
-    r, v_rel = biped.leg(s, foot)
-    e = r / biped.norm(r)
-    return e, biped.dot(v_rel, e)
+    r, v_rel = stance.leg(s, foot)
+    e = r / np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    return e, v_rel[0] * e[0] + v_rel[1] * e[1] + v_rel[2] * e[2]
