@@ -125,7 +125,7 @@ def test_optimize_json_has_the_documented_keys_and_saves_a_gait(tmp_path):
     (['treadmill', '--speed', '0.4', '--stride-frequency', '0'], 'stride_frequency must be > 0'),
     (['treadmill', '--speed', '0.4', '--stride-frequency', '0.4', '--amplitude', '-0.1'],
      'amplitude must be >= 0'),
-    (['treadmill', '--speed', '0.4'], 'needs --speed and --stride-frequency'),
+    (['treadmill', '--speed', '0.4'], 'needs --stride-frequency'),
     (['bridge', '--pedestrians', '-3'], 'pedestrians must be > 0'),
     (['treadmill', '--speed', '0.4', '--stride-frequency', '0.3', '--amplitude', '0.03',
       '--force-parameterised', '--save', 'x.json'], '--save does not take'),

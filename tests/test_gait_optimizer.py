@@ -133,6 +133,26 @@ def test_treadmill_leg_work_balances_the_platform_work(treadmill):
             platform_work += mag * r[2] / np.linalg.norm(r) * s[7]
     net_leg = treadmill.summary['net_leg_work']
     assert net_leg + platform_work == pytest.approx(0.0, abs=2e-5)
+    # the walker's work on the platform, as every solution reports it: the same balance
+    assert treadmill.summary['deck_work_per_stride'] == pytest.approx(net_leg, abs=2e-5)
+
+
+@pytest.mark.slow
+def test_free_speed_treadmill_optimum_is_no_dearer_than_any_fixed_speed():
+    free = optimize(Request('treadmill', stride_frequency=0.3, amplitude=0.07))
+    assert free.success and free.structure.fixed_speed is False
+    v = free.summary['speed']
+    for speed in (v - 0.03, v + 0.03):
+        fixed = optimize(Request('treadmill', speed=speed, stride_frequency=0.3, amplitude=0.07))
+        assert fixed.success
+        assert free.summary['cost_of_transport'] < fixed.summary['cost_of_transport']
+    # a still treadmill at the planar optimum's stride frequency is the planar optimum
+    planar = optimize(Request('ground'))
+    still = optimize(Request('treadmill', stride_frequency=planar.summary['stride_frequency'],
+                             amplitude=0.0))
+    assert still.summary['cost_of_transport'] == pytest.approx(
+        planar.summary['cost_of_transport'], rel=1e-5)
+    assert still.summary['deck_work_per_stride'] == 0.0
 
 
 @pytest.mark.slow
@@ -148,6 +168,8 @@ def test_bridge_net_leg_work_equals_damper_dissipation(shaky_bridge):
     assert fine.success and sm['platform_amplitude'] > 0.05
     assert sm['net_leg_work'] > 0
     assert sm['net_leg_work'] == pytest.approx(sm['damper_dissipation'], rel=1e-5)
+    # what the walker does to the deck, from its foot forces and impulses: the same energy
+    assert sm['deck_work_per_stride'] == pytest.approx(sm['damper_dissipation'], rel=1e-3)
     coarse = shaky_bridge.summary
     assert coarse['net_leg_work'] == pytest.approx(coarse['damper_dissipation'], rel=1e-3)
 

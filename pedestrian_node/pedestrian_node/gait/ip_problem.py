@@ -34,7 +34,7 @@ import numpy as np
 from crowdbridge_protocol.deck_motion import amplitude_and_phase
 
 from . import cost as metabolic
-from .biped import PLATFORM, STEP_START, VZ, ZP, ZPD, J, X, Z, leg
+from .biped import PLATFORM, STEP_START, VZ, ZP, ZPD, J, X, Y, Z, leg
 from .biped import D as DAMPER
 from .biped import F as BIPED
 from .errors import GaitError
@@ -278,11 +278,14 @@ class IPGaitProblem:
         seconds = time.perf_counter() - t0
         stats = solver.stats()
         w = np.asarray(out['x']).ravel()
-        return Solution(self.structure, dict(zip(PARAMETERS, parameters.tolist(), strict=True)),
-                        w, stats['return_status'], bool(stats['success']),
-                        int(stats['iter_count']), seconds, self.describe(w, parameters),
-                        lam_x=np.asarray(out['lam_x']).ravel(),
-                        lam_g=np.asarray(out['lam_g']).ravel())
+        sol = Solution(self.structure, dict(zip(PARAMETERS, parameters.tolist(), strict=True)),
+                       w, stats['return_status'], bool(stats['success']),
+                       int(stats['iter_count']), seconds, self.describe(w, parameters),
+                       lam_x=np.asarray(out['lam_x']).ravel(),
+                       lam_g=np.asarray(out['lam_g']).ravel())
+        sol.summary['deck_work_per_stride'] = (0.0 if self.structure.kind == 'ground'
+                                               else deck_work_per_stride(sol))
+        return sol
 
     def describe(self, w, parameters) -> dict:
         """The gait's numbers, in the paper's non-dimensional units."""
@@ -400,3 +403,33 @@ def trajectory(sol: Solution, samples_per_interval: int = 1) -> dict:
                     'heel_strike': i_hs, 'heel_strike_work': float(w_hs)})
         t0 += float(step['T'])
     return {'steps': out, 'stride_length': float(stride), 'stride_time': t0}
+
+
+def deck_work_per_stride(sol: Solution, samples_per_interval: int = 4) -> float:
+    """The walker's net work on the platform over one stride (> 0: it feeds the platform).
+
+    The foot pushes on the platform with ``-F r_z`` (leg length 1) while it
+    moves at ``zp'``; an impulse ``I`` along the leg gives ``-I e_z`` times the
+    platform's mean velocity across it.  Over a periodic stride the body's
+    energy returns, so this equals the legs' net work (tested), and on a
+    bridge the damper's dissipation.
+    """
+    p = sol.parameters
+    plat = np.array([p[n] for n in PLATFORM])
+    traj = trajectory(sol, samples_per_interval)
+    work = 0.0
+    for i, st in enumerate(traj['steps']):
+        s, f, t = st['state'], st['force'], st['t']
+        r_z = s[:, Z] - st['foot'][1] - s[:, ZP]
+        work -= float(np.trapezoid(f * r_z * s[:, ZPD], t))
+        next_foot = np.array(traj['steps'][(i + 1) % 2]['foot']) + [traj['stride_length'] * i, 0]
+        before = s[-1]
+        after_push = np.asarray(BIPED['impulse'](before, st['foot'], plat,
+                                                 st['push_off'])[0]).ravel()
+        after_heel = np.asarray(BIPED['impulse'](after_push, next_foot, plat,
+                                                 st['heel_strike'])[0]).ravel()
+        for a, b, foot, magnitude in ((before, after_push, st['foot'], st['push_off']),
+                                      (after_push, after_heel, next_foot, st['heel_strike'])):
+            r = np.array([a[X] - foot[0], a[Y], a[Z] - foot[1] - a[ZP]])
+            work -= magnitude * r[2] / np.linalg.norm(r) * (a[ZPD] + b[ZPD]) / 2
+    return float(work)

@@ -70,9 +70,9 @@ class Request:
         if (self.speed is not None and self.stride_frequency is not None
                 and self.stride_length is not None):
             raise GaitError('fix at most two of speed, stride frequency and stride length')
-        if self.kind == 'treadmill' and (self.stride_frequency is None or self.speed is None):
-            raise GaitError('the treadmill problem needs --speed and --stride-frequency '
-                            '(the stride frequency is the platform frequency)')
+        if self.kind == 'treadmill' and self.stride_frequency is None:
+            raise GaitError('the treadmill problem needs --stride-frequency (the platform '
+                            'frequency; the speed is free unless --speed is given)')
 
     @property
     def structure(self) -> Structure:

@@ -90,7 +90,7 @@ def cmd_optimize(args) -> int:
                                   'step_length', 'step_width', 'platform_amplitude',
                                   'platform_envelope', 'phase',
                                   'cost_terms', 'push_off_work', 'heel_strike_work',
-                                  'net_leg_work')}
+                                  'net_leg_work', 'deck_work_per_stride')}
         out['gait'] = 'inverted pendulum with impulsive push-off and heel-strike'
     out.update({'solver_status': sol.status, 'iterations': sol.iterations,
                 'solve_seconds': sol.solve_seconds, 'units': UNITS_NOTE,
