@@ -119,3 +119,20 @@ def test_the_report_plot_takes_a_stride_at_the_last_step(tmp_path):
                          np.full(t.size, 2), np.zeros(t.size), 6.47, 2,
                          strides=[(0.5, 'ped_0000', row), (t[-1], 'ped_0001', row)])
     assert report.plot(run, tmp_path / 'r.png').stat().st_size > 10_000
+
+
+def test_foreign_walkers_leave_the_hosts_and_must_be_in_the_roster(tmp_path):
+    s = scenario.load(SCENARIOS / 'default.yaml').with_overrides(
+        pedestrians=4, per_process=2, foreign_walkers=('ped_0001',))
+    params = scenario.resolve(s, None)
+    carried = [n for k, v in params.items() if k.startswith('/crowd/host_')
+               for n in v['ros__parameters']['walkers']]
+    assert carried == ['ped_0000', 'ped_0002', 'ped_0003']
+    assert params['/bridge']['ros__parameters']['foreign_walkers'] == ['ped_0001']
+    assert '/crowd/ped_0001' in params                 # its parameters, for its own node
+    # a resolved file whose roster, hosts and foreign walkers disagree is refused
+    params['/bridge']['ros__parameters']['foreign_walkers'] = ['ped_0009']
+    path = tmp_path / 'scenario.yaml'
+    scenario.dump_params(params, path)
+    with pytest.raises(scenario.ScenarioError, match=r"differ: \['ped_0001', 'ped_0009'\]"):
+        scenario.load(path)

@@ -259,8 +259,8 @@ class WalkerCrowd:
 
         # falls in stance: the leg would pull, or the body left the envelope
         still = live & ~self.fallen
-        r, v = stance.leg(s, self.foot)
-        force = s[Y] - (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + r[2] * zpdd
+        force = stance.leg_force(s, self.foot, zpdd)
+        r, _ = stance.leg(s, self.foot)
         pull = still & (force < 0.0)
         out = still & ~pull & ((s[Y] < MIN_HEIGHT) | (np.abs(r[2]) > MAX_LEAN) | (s[VX] <= 0.0))
         for mask, why in ((pull, 'leg_pull'), (out, 'envelope')):

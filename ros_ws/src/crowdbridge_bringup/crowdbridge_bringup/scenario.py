@@ -523,9 +523,10 @@ def parse_resolved(doc: dict, source: str) -> Scenario:
         foreign = list(bridge.get('foreign_walkers') or [])
         roster = bridge.get('roster', [])
         if sorted(carried + foreign) != sorted(roster):
+            unmatched = sorted(set(carried + foreign) ^ set(roster))
             raise ScenarioError(f'{source}: the hosts carry {len(carried)} walkers and '
                                 f'{len(foreign)} are foreign, the roster has {len(roster)}; '
-                                'they must be the same')
+                                f'they must be the same walkers (differ: {few(unmatched)})')
         for name in carried:
             key = f'/crowd/{name}'
             if key not in sections:
