@@ -263,6 +263,7 @@ def main(argv=None):
             node.check_progress()
     summary = node.finish()
     print('SUMMARY ' + json.dumps(summary), flush=True)
+    executor = None          # its wait set holds the subscriptions about to be destroyed
     if rc == EXIT_OK:
         leave_after_readers(node, [node.batch_sub, node.single_sub],
                             [node.deck_pub, node.events_pub])

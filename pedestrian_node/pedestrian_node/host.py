@@ -197,6 +197,7 @@ def main(argv=None):
         executor = SubscriptionSpinner(host.context, [host.deck_sub, host.events_sub])
         while not (host.finished or stop.requested):
             executor.spin_once(timeout_sec=0.1)
+        executor = None      # its wait set holds the subscriptions about to be destroyed
         leave_after_readers(host, [host.deck_sub, host.events_sub],
                             [host.force_pub, host.strides_pub, host.events_pub])
     for w in host.walker_nodes:

@@ -112,6 +112,7 @@ class Run:
         self.pgid = None
         self.summary = {}
         self.stepping = False          # the bridge has sent step 0
+        self.bridge_ended = False      # ended by us after its summary (it hung on exit)
         self.messages: list[str] = []
 
     def _spawn(self, name, argv, **kw):
@@ -200,7 +201,20 @@ class Run:
         reader.start()
         interrupted = aborted = False
         reported_dead = set()
+        summary_seen = None
         while bridge.poll() is None:
+            # The run is over once the bridge printed its summary; it then only waits
+            # for its readers to leave (<= 10 s).  A bridge that hangs in DDS shutdown
+            # after that is ended: the run and its recording are complete.
+            if self.summary and summary_seen is None:
+                summary_seen = time.monotonic()
+            if summary_seen is not None and time.monotonic() - summary_seen > BRIDGE_EXIT_S:
+                self.log(f'crowdbridge: bridge_node did not exit {BRIDGE_EXIT_S:g} s after '
+                         'the end of the run; ending it')
+                self.bridge_ended = True
+                bridge.kill()
+                bridge.wait()
+                break
             if stop.is_set() and not interrupted:
                 interrupted = True
                 self.log('crowdbridge: interrupted; stopping the run and finalising the recording')
@@ -223,7 +237,7 @@ class Run:
         reader.join(timeout=5)
         if bar is not None:
             bar.close()
-        if bridge.returncode != 0:
+        if bridge.returncode != 0 and not self.bridge_ended:
             self.messages.append(f'bridge_node exited with {_status(bridge.returncode)}')
         return interrupted
 
@@ -261,13 +275,18 @@ class Run:
             return EXIT_INTERRUPTED
         bridge = self.procs.get('bridge')
         rec = self.procs.get('crowd_recorder')
-        if bridge is None or bridge.returncode != 0 or not self.summary:
+        if bridge is None or not self.summary or (bridge.returncode != 0
+                                                  and not self.bridge_ended):
             return EXIT_NODE_FAILED
         if rec is not None and rec.returncode != 0:
             return EXIT_NODE_FAILED
         if self.summary.get('walkers_lost'):
             return EXIT_WALKERS_LOST
         return EXIT_OK
+
+
+#: how long the bridge may take to exit after its summary (it waits <= 10 s for readers)
+BRIDGE_EXIT_S = 30.0
 
 
 def _lines(stream, bar, run):
