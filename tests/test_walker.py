@@ -248,3 +248,20 @@ def test_the_crowds_numpy_stance_is_the_optimizers_stance():
     np.testing.assert_allclose(stance.leg_force(s, foot, acc), force, rtol=1e-13, atol=1e-13)
     for mine, theirs in zip(stance.leg(s, foot), biped.leg(s, foot), strict=True):
         np.testing.assert_array_equal(mine, theirs)
+    # the impulses, on a platform the walker cannot move
+    still = (0.0, 0.0, 0.0)
+    push = rng.uniform(0.0, 0.3, n)
+    after, work, e_z = stance.push_off(s, foot, push)
+    for mine, theirs in zip((after, work), biped.impulse(s, foot, still, push), strict=True):
+        np.testing.assert_allclose(mine, theirs, rtol=1e-13, atol=1e-13)
+    struck, heel, ldot, _ = stance.heel_strike(s, foot)
+    np.testing.assert_allclose(heel, biped.heel_strike_impulse(s, foot, still),
+                               rtol=1e-13, atol=1e-13)
+    assert (heel < 0).any() and (heel > 0).any()          # both kinds occur here
+    applied = np.maximum(heel, 0.0)                        # a leg does not pull
+    np.testing.assert_allclose(struck, biped.impulse(s, foot, still, applied)[0],
+                               rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(biped.leg_length_rate(struck, foot)[heel > 0], 0.0, atol=1e-13)
+    e, ldot, length = stance.unit_leg(s, foot)
+    np.testing.assert_allclose(ldot, biped.leg_length_rate(s, foot), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(length * e, biped.leg(s, foot)[0], rtol=1e-13, atol=1e-13)

@@ -2,8 +2,8 @@
 
 Each walker lives in its own units (its mass, leg length and ``sqrt(l/g)``);
 the arrays hold one column per walker and the stance dynamics of
-:mod:`..gait.biped` (the optimizer's equations; written out in plain numpy in
-:mod:`.stance`, tested equal to them) run over all columns at once.  One
+:mod:`..gait.biped` (the optimizer's equations, translated to numpy code in
+:mod:`.stance`) run over all columns at once.  One
 coupling step ``[t_k, t_k + h)`` of :meth:`WalkerCrowd.advance`:
 
 1. **The deck it receives.**  The deck state at ``t_k`` replaces the walker's
@@ -221,20 +221,21 @@ class WalkerCrowd:
         s[ZP, live] = zp[live]
         s[ZPD, live] = zpd[live]
         vz0 = s[VZ].copy()
-        e, ldot, r_len = self._leg(live)
-        self._book(live, self.pending_impulse, self.pending_ldot, ldot)
-        self.pending_impulse[live] = 0.0
         idx = np.flatnonzero(live)
-        r_len = r_len[idx]
+        if idx.size == n:
+            idx = slice(None)                   # everyone: views, not copies
+        e, ldot, r_len = stance.unit_leg(s[:, idx], self.foot[:, idx])
+        self._book(idx, self.pending_impulse[idx], self.pending_ldot[idx], ldot)
+        self.pending_impulse[idx] = 0.0
         s[X, idx] = self.foot[0, idx] + (s[X, idx] - self.foot[0, idx]) / r_len
         s[Y, idx] = s[Y, idx] / r_len
         lat = self.foot[1, idx] + s[ZP, idx]
         s[Z, idx] = lat + (s[Z, idx] - lat) / r_len
-        correction = -ldot[idx]
-        s[VX:ZP, idx] += correction * e[:, idx]
-        impulse_z[idx] += correction * e[2, idx]
+        correction = -ldot
+        s[VX:ZP, idx] += correction * e
+        impulse_z[idx] += correction * e[2]
         self.pending_impulse[idx] = correction
-        self.pending_ldot[idx] = ldot[idx]
+        self.pending_ldot[idx] = ldot
 
         # 2. stance up to the transition (or the end of the coupling step)
         to_event = np.maximum(self.step_time - self.tau, 0.0)
@@ -284,19 +285,12 @@ class WalkerCrowd:
                           [self.fall_reason[i] for i in sorted(set(fell))])
 
     # -- pieces -------------------------------------------------------------------
-    def _leg(self, mask):
-        """Unit leg vector, leg-length rate (relative to the deck) and length, every walker."""
-        r, v_rel = stance.leg(self.s, self.foot)
-        r = np.where(mask, r, np.array([[0.0], [1.0], [0.0]]))  # no division by 0
-        length = np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-        e = r / length
-        return e, np.where(mask, v_rel[0] * e[0] + v_rel[1] * e[1] + v_rel[2] * e[2], 0.0), length
 
-    def _book(self, mask, impulse, ldot_minus, ldot_plus):
-        """Book the work of impulses ``I (ldot_minus + ldot_plus) / 2`` by sign."""
-        w = np.where(mask, impulse * (ldot_minus + ldot_plus) / 2, 0.0)
-        self.work_pos += np.maximum(w, 0.0)
-        self.work_neg += np.minimum(w, 0.0)
+    def _book(self, idx, impulse, ldot_minus, ldot_plus):
+        """Book the work of impulses ``I (ldot_minus + ldot_plus) / 2`` of walkers ``idx``."""
+        w = impulse * (ldot_minus + ldot_plus) / 2
+        self.work_pos[idx] += np.maximum(w, 0.0)
+        self.work_neg[idx] += np.minimum(w, 0.0)
 
     def _stance(self, dt, zpdd, idx=None):
         """Stance over ``dt`` (per walker), the deck acceleration held; ``idx``: only these."""
@@ -330,16 +324,12 @@ class WalkerCrowd:
         push = np.maximum(self.push_off[ev] + du[:, 0], 0.0)
         lateral = self.next_foot[1, ev] + np.clip(du[:, 1], -MAX_FOOT_OFFSET, MAX_FOOT_OFFSET)
         # push-off along the old leg (on the walkers of the transition only)
-        se = s[:, ev]
-        e, ldot_minus = _unit_leg(se, foot)
-        se[VX:ZP] += push * e
-        impulse_z[ev] += push * e[2]
-        _, ldot_plus = _unit_leg(se, foot)
+        se, w, e_z = stance.push_off(s[:, ev], foot, push)
+        impulse_z[ev] += push * e_z
         # the deck yields to the push too (velocity -mu I e_z), which the walker sees only
         # at the next deck state, with its foot gone: that share of the work is booked
         # from the gait's own crowd-to-deck mass ratio mu (0 off a bridge gait)
-        yield_rate = self.deck_mu[ev] * push * e[2] ** 2
-        w = push * (ldot_minus + ldot_plus + yield_rate) / 2
+        w += self.deck_mu[ev] * (push * e_z) ** 2 / 2
         self.work_pos[ev] += np.maximum(w, 0.0)
         self.work_neg[ev] += np.minimum(w, 0.0)
         # the new foot, in the deck frame
@@ -354,13 +344,10 @@ class WalkerCrowd:
         self.swing_from[:, ev] = foot
         self.foot[:, ev] = new_foot
         # plastic heel-strike against the deck velocity the walker knows
-        e, ldot = _unit_leg(se, new_foot)
-        heel = -ldot
+        s[:, ev], heel, ldot, e_z = stance.heel_strike(se, new_foot)
         pull = ok & (heel < 0.0)
         heel = np.maximum(heel, 0.0)
-        se[VX:ZP] += heel * e
-        s[:, ev] = se
-        impulse_z[ev] += heel * e[2]
+        impulse_z[ev] += heel * e_z
         self.pending_impulse[ev] += heel       # booked when the true ldot_plus is seen
         self.pending_ldot[ev] = ldot
         self.sigma[ev] = -sig
@@ -395,9 +382,3 @@ class WalkerCrowd:
         return np.column_stack([stride_time, length, width, cot, *(v / length for v in terms),
                                 np.full(len(i), deck_phase)])
 
-
-def _unit_leg(s, foot):
-    """Unit leg vector and leg-length rate (relative to the deck) of walker columns ``s``."""
-    r, v_rel = stance.leg(s, foot)
-    e = r / np.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    return e, v_rel[0] * e[0] + v_rel[1] * e[1] + v_rel[2] * e[2]

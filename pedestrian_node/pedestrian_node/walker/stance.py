@@ -1,14 +1,18 @@
-"""Stance of many walkers at once, in plain numpy: the walker crowd's hot path.
+"""Stance and impulses of many walkers at once: :mod:`..gait.biped`'s equations on numpy columns.
 
-The same equations as :mod:`..gait.biped` (the optimizer's, written once for
-CasADi and numpy), evaluated row by row into preallocated arrays instead of
-through its CasADi-or-numpy shims: ~4x cheaper per coupling step at
-N = 1000, where the shims' stacking was a third of a walker's cost.
-``tests/test_walker.py`` checks both agree to rounding.
+The walker crowd's hot path.  Nothing here is written out again: each
+function is the optimizer's own expression from :mod:`..gait.biped`, built
+as a CasADi function and translated into numpy code over columns, one per
+walker (:func:`..gait.numpy_code.numpy_function`), and the integrator is
+:func:`..gait.biped.rk4` itself.  (Through biped.py's CasADi-or-numpy shims the
+same stance cost ~1.5x more per coupling step at N = 1000: their stacking was a
+third of a walker's cost.)  ``tests/test_walker.py`` checks both agree.
 
-A walker in a coupling step holds the deck acceleration it was sent, so its
-leg force is the constraint force with the deck's acceleration known
-(``mu = 0`` in the optimizer's terms)::
+A walker in a coupling step holds the deck acceleration it was sent and
+cannot know how much the deck yields to it, so its leg force is the
+constraint force with the deck's acceleration known, and its impulses are
+those on a platform it cannot move (``mu = 0`` in the optimizer's terms; the
+deck's yield arrives with the next deck state)::
 
     r = (x - xf, y, z - zf - zp),  v_rel = (vx, vy, vz - zpd)
     F = y - |v_rel|^2 + r_z zpdd
@@ -17,58 +21,50 @@ leg force is the constraint force with the deck's acceleration known
 
 from __future__ import annotations
 
-import numpy as np
+import casadi as ca
 
-from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, D, J, X, Y, Z
+from ..gait import biped
+from ..gait.numpy_code import numpy_function
 
-
-def leg(s, foot):
-    """Leg vector ``r`` (foot to body) and body velocity relative to the foot, (3, n) each."""
-    r = np.empty((3, s.shape[1]))
-    r[0] = s[X] - foot[0]
-    r[1] = s[Y]
-    r[2] = s[Z] - foot[1] - s[ZP]
-    v = np.empty_like(r)
-    v[0] = s[VX]
-    v[1] = s[VY]
-    v[2] = s[VZ] - s[ZPD]
-    return r, v
+#: a platform the walker's impulses cannot move (k, b, mu)
+_UNMOVED = (0.0, 0.0, 0.0)
 
 
-def leg_force(s, foot, deck_acceleration):
-    """Constraint force holding the leg at length 1 on a deck of given acceleration."""
-    r, v = leg(s, foot)
-    return s[Y] - (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + r[2] * deck_acceleration
+def _translated():
+    s = ca.SX.sym('s', biped.NX)
+    foot = ca.SX.sym('foot', 2)
+    acc = ca.SX.sym('zpdd')
+    push = ca.SX.sym('push')
+    r, v_rel = biped.leg(s, foot)
+    e = r / biped.norm(r)
+    pushed, work = biped.impulse(s, foot, _UNMOVED, push)
+    heel = biped.heel_strike_impulse(s, foot, _UNMOVED)
+    struck, _ = biped.impulse(s, foot, _UNMOVED, ca.fmax(heel, 0.0))
+
+    def fn(name, inputs, outputs):
+        return numpy_function(ca.Function(name, inputs, outputs))
+
+    return (
+        fn('leg', [s, foot], [r, v_rel]),
+        fn('leg_force', [s, foot, acc], [biped.constraint_force(s, foot, acc, 0.0)[0]]),
+        fn('unit_leg', [s, foot], [e, biped.leg_length_rate(s, foot), biped.norm(r)]),
+        fn('push_off', [s, foot, push], [pushed, work, e[2]]),
+        fn('heel_strike', [s, foot], [struck, heel, biped.leg_length_rate(s, foot), e[2]]),
+        fn('stance_rhs', [s, foot, acc], [biped.prescribed_stance_rhs(s, foot, acc)]),
+    )
 
 
-def _rhs(s, foot, zpdd, out):
-    rx = s[X] - foot[0]
-    ry = s[Y]
-    rz = s[Z] - foot[1] - s[ZP]
-    vz = s[VZ] - s[ZPD]
-    force = ry - (s[VX] * s[VX] + s[VY] * s[VY] + vz * vz) + rz * zpdd
-    scale = force / np.sqrt(rx * rx + ry * ry + rz * rz)
-    out[X], out[Y], out[Z] = s[VX], s[VY], s[VZ]
-    out[VX] = scale * rx
-    out[VY] = scale * ry - 1.0
-    out[VZ] = scale * rz
-    out[ZP] = s[ZPD]
-    out[ZPD] = zpdd
-    out[J] = force                        # the leg force's integral
-    out[D] = s[ZPD] * s[ZPD]              # the deck speed's square's integral
-    return out
+leg, leg_force, unit_leg, push_off, heel_strike, _rhs = _translated()
+leg.__doc__ = 'Leg vector ``r`` (foot to body) and body velocity relative to the foot, (3, n) each.'
+leg_force.__doc__ = 'Constraint force holding the leg at length 1 on a deck of given acceleration.'
+unit_leg.__doc__ = 'Unit leg vector (3, n), leg-length rate relative to the deck, and leg length.'
+push_off.__doc__ = """Push-off ``push`` along the leg: the state after it, its work and the
+leg's lateral direction."""
+heel_strike.__doc__ = """Plastic heel-strike on ``foot``: the state after it, the impulse it needs
+(negative: the leg would have to pull; then none is applied), the leg-length rate
+before it and the leg's lateral direction."""
 
 
 def step(s, foot, deck_acceleration, dt):
     """One classical RK4 step of stance over ``dt`` (per walker), the acceleration held."""
-    assert s.shape[0] == NX
-    k1, k2, k3, k4 = (np.empty_like(s) for _ in range(4))
-    _rhs(s, foot, deck_acceleration, k1)
-    _rhs(s + (dt / 2) * k1, foot, deck_acceleration, k2)
-    _rhs(s + (dt / 2) * k2, foot, deck_acceleration, k3)
-    _rhs(s + dt * k3, foot, deck_acceleration, k4)
-    k2 += k3
-    k2 *= 2
-    k1 += k2
-    k1 += k4
-    return s + (dt / 6) * k1
+    return biped.rk4(lambda tau, x: _rhs(x, foot, deck_acceleration), s, dt)
