@@ -136,6 +136,37 @@ def test_bad_optimize_requests(args, message):
     assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
 
 
+@pytest.mark.parametrize('args, message', [
+    (['equilibrium', '--pedestrians', '0'], '--pedestrians must be > 0'),
+    (['equilibrium', '--pedestrians', '-10'], '--pedestrians must be > 0'),
+    (['equilibrium', '--atlas', 'no_such_atlas.json'], 'gait atlas no_such_atlas.json not found'),
+    (['best-response', '--gait', 'planar'], 'a best response is to a bridge optimum'),
+    (['best-response', '--gait', 'no_such_gait'], "gait 'no_such_gait' is neither"),
+])
+def test_bad_individual_optimum_requests(args, message):
+    r = run_crowdbridge('optimize', *args, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr and r.stderr.count('\n') == 1, r.stderr
+
+
+def test_a_corrupt_atlas_is_refused(tmp_path):
+    bad = tmp_path / 'atlas.json'
+    bad.write_text('{"format": "crowdbridge-gait-atlas/1", "amplitudes": [')
+    r = run_crowdbridge('optimize', 'equilibrium', '--atlas', bad, timeout=60)
+    assert r.returncode == 2 and 'is not JSON' in r.stderr, r.stderr
+
+
+def test_equilibrium_json_says_whether_one_exists_and_why():
+    r = run_crowdbridge('optimize', 'equilibrium', '--pedestrians', '1000', '--damping-scale',
+                        '0.4', '--json', timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for key in ('exists', 'platform_amplitude', 'stride_frequency', 'phase',
+                'cost_of_transport', 'deck_work_per_stride', 'residual', 'reason'):
+        assert key in out
+    assert out['exists'] is False and out['platform_amplitude'] == 0.0
+
+
 def test_unknown_problem_name():
     r = run_crowdbridge('optimize', 'trampoline', timeout=60)
     assert r.returncode == 2 and "invalid choice: 'trampoline'" in r.stderr

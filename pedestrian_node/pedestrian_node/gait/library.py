@@ -7,6 +7,11 @@
 Rebuild with the current optimizer (overwrites the shipped files):
 
     python -m pedestrian_node.gait.library --rebuild
+
+or, when only what a summary reports has changed, recompute the summaries of
+the shipped optima without solving again (``tests`` check they are current):
+
+    python -m pedestrian_node.gait.library --resummarise
 """
 
 from __future__ import annotations
@@ -39,7 +44,7 @@ ENTRIES = {
 
 
 def names() -> list[str]:
-    return sorted(p.stem for p in DIRECTORY.glob('*.json'))
+    return sorted(p.stem for p in DIRECTORY.glob('*.json') if not p.stem.startswith('atlas'))
 
 
 def path(name: str) -> Path:
@@ -72,11 +77,43 @@ def build(directory: Path = DIRECTORY) -> list[Path]:
     return out
 
 
+def summary_of(sol: Solution) -> dict:
+    """What the current optimizer reports of ``sol``'s decision vector (no solve)."""
+    import numpy as np
+
+    from .ip_problem import PARAMETERS, deck_work_per_stride
+    from .optimize import problem
+    p = np.array([sol.parameters[k] for k in PARAMETERS], dtype=float)
+    summary = problem(sol.structure).describe(sol.w, p)
+    summary['deck_work_per_stride'] = (0.0 if sol.structure.kind == 'ground'
+                                       else deck_work_per_stride(sol))
+    return summary
+
+
+def resummarise(directory: Path = DIRECTORY) -> list[Path]:
+    """Rewrite every shipped gait's summary from its decision vector."""
+    import json
+    out = []
+    for p in sorted(directory.glob('*.json')):
+        if p.name.startswith('atlas'):
+            continue
+        doc = json.loads(p.read_text())
+        doc['summary'] = gaitfile._clean(summary_of(gaitfile.load(p)))
+        p.write_text(json.dumps(doc, indent=1) + '\n')
+        out.append(p)
+    return out
+
+
 if __name__ == '__main__':
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--rebuild', action='store_true', help='recompute the shipped gaits')
+    ap.add_argument('--resummarise', action='store_true',
+                    help="recompute the shipped gaits' summaries (no solve)")
     args = ap.parse_args()
     if args.rebuild:
         build()
+    elif args.resummarise:
+        for p in resummarise():
+            print(p)
     else:
         print('\n'.join(names()))

@@ -15,13 +15,23 @@ from pathlib import Path
 
 UNITS_NOTE = 'non-dimensional: mass m, length l_max, time sqrt(l_max/g) (paper units)'
 KIND = {'planar': 'ground', 'treadmill': 'treadmill', 'bridge': 'bridge'}
+INDIVIDUAL = ('atlas', 'best-response', 'equilibrium')
 EXIT_SOLVER_FAILED = 1
 
 
 def add_parsers(sub, float_type):
     opt = sub.add_parser('optimize', help='an energy-optimal periodic gait (CasADi + IPOPT)')
-    opt.add_argument('problem', choices=sorted(KIND), help='fixed ground, shaken treadmill, '
-                                                          'or shaky bridge (lumped crowd)')
+    opt.add_argument('problem', choices=sorted(KIND) + sorted(INDIVIDUAL),
+                     help='fixed ground, shaken treadmill, or shaky bridge (lumped crowd); '
+                          'or, for individually optimising walkers: atlas (rebuild the '
+                          'gait atlas), best-response (a lone walker\'s own optimum on the '
+                          'deck of a cooperative bridge gait, --gait), equilibrium (a deck '
+                          'motion N walkers each optimising for themselves reproduce, '
+                          '--pedestrians, --damping-scale)')
+    opt.add_argument('--gait', default='bridge_n1000_d0.4',
+                     help='best-response: the cooperative bridge gait (library name or file)')
+    opt.add_argument('--atlas', type=Path,
+                     help='equilibrium: the gait atlas (default: the shipped one)')
     opt.add_argument('--speed', type=float_type, help='fixed forward speed (free if omitted)')
     opt.add_argument('--stride-frequency', type=float_type,
                      help='fixed stride frequency (on the treadmill: the platform frequency)')
@@ -57,10 +67,55 @@ def add_parsers(sub, float_type):
                      help='redraw the PNG from an earlier run\'s CSV in --out, without sweeping')
 
 
+def _print_result(out: dict, title: str, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(out, default=float))
+        return
+    print(f'{title} ({UNITS_NOTE})')
+    for k, v in out.items():
+        if isinstance(v, dict):
+            print(f'{k:>26}:')
+            for kk, vv in v.items():
+                print(f'{"  " + kk:>26}: {vv:.6g}' if isinstance(vv, float) else
+                      f'{"  " + kk:>26}: {vv}')
+        elif isinstance(v, float):
+            print(f'{k:>26}: {v:.6g}')
+        elif k != 'units':
+            print(f'{k:>26}: {v}')
+
+
+def cmd_individual(args) -> int:
+    """The atlas, best response and equilibrium of individually optimising walkers."""
+    from pedestrian_node.gait import atlas, equilibrium
+    from pedestrian_node.gait.errors import GaitError
+    from pedestrian_node.models.biped import gait_solution
+    if args.problem == 'atlas':
+        if args.save is not None and args.save.exists():
+            raise GaitError(f'{args.save} exists already; not overwriting an atlas')
+        path = atlas.build(args.save or atlas.PATH,
+                           progress=lambda m: print(m, file=sys.stderr, flush=True))
+        print(f'gait atlas written: {path}')
+        return 0
+    if args.problem == 'best-response':
+        out = equilibrium.best_response(gait_solution(args.gait))
+        out['gait'] = args.gait
+        _print_result(out, f'best response to {args.gait}', args.json)
+        return 0
+    if not (math.isfinite(args.pedestrians) and args.pedestrians > 0):
+        raise GaitError(f'--pedestrians must be > 0, got {args.pedestrians}')
+    the_atlas = atlas.Atlas.load(args.atlas) if args.atlas else atlas.Atlas.load()
+    out = equilibrium.equilibrium(args.pedestrians, args.damping_scale, args.stiffness_scale,
+                                  atlas=the_atlas)
+    _print_result(out, f'individual-optimum equilibrium, N = {args.pedestrians:g}', args.json)
+    return 0
+
+
 def cmd_optimize(args) -> int:
     from pedestrian_node.gait import gaitfile
     from pedestrian_node.gait.errors import GaitError
     from pedestrian_node.gait.optimize import Request, optimize, optimize_force_parameterised
+    if args.problem in INDIVIDUAL:
+        return cmd_individual(args)
     if args.force_parameterised and args.save is not None:
         raise GaitError('gait files hold inverted-pendulum gaits; --save does not take '
                         '--force-parameterised')
