@@ -70,6 +70,7 @@ EVENT_JOINED = 'joined'
 EVENT_LEFT = 'left'
 EVENT_LOST = 'lost'
 EVENT_FELL = 'fell'
+EVENT_GAIT_SWITCH = 'gait_switch'
 EVENT_FINISHED = 'finished'
 
 

@@ -35,6 +35,7 @@ class HostReply:
     phase: np.ndarray         # rad
     strides: list = field(default_factory=list)   # (walker, stride statistics) completed
     falls: list = field(default_factory=list)     # (walker, reason) that fell
+    switches: list = field(default_factory=list)  # (walker, to, amplitude, frequency)
 
 
 class CrowdHost:
@@ -96,5 +97,6 @@ class CrowdHost:
         if reply.strides is not None and len(reply.strides[0]):
             strides = [(self.names[w], row) for w, row in zip(*reply.strides, strict=True)]
         falls = [(self.names[w], why) for w, why in reply.falls]
+        switches = [(self.names[w], *rest) for w, *rest in reply.switches]
         return HostReply(t_ns, self._names, changed, reply.continuous[i], reply.impulsive[i],
-                         reply.phase[i], strides, falls)
+                         reply.phase[i], strides, falls, switches)

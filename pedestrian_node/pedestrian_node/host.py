@@ -142,6 +142,8 @@ class HostNode(Node):
         if reply.falls:
             self.events_pub.publish(fall_message(reply.t_ns, reply.falls, state,
                                                  self.deck_natural_frequency))
+        if reply.switches:
+            self.events_pub.publish(switch_message(reply.t_ns, reply.switches))
 
     def _on_events(self, msg: DiagnosticArray):
         if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED for s in msg.status):
@@ -172,6 +174,21 @@ def fall_message(t_ns: int, falls, deck_state, deck_natural_frequency) -> Diagno
                          KeyValue(key='reason', value=why),
                          KeyValue(key='deck_displacement_m', value=repr(float(y))),
                          KeyValue(key='deck_amplitude_m', value=repr(float(amplitude)))]
+        msg.status.append(status)
+    return msg
+
+
+def switch_message(t_ns: int, switches) -> DiagnosticArray:
+    """``gait_switch`` events on /crowd/events: a re-optimising walker chose a new gait."""
+    msg = DiagnosticArray()
+    topics.ns_to_stamp(t_ns, msg.header.stamp)
+    for name, to, amplitude, frequency in switches:
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name=f'/crowd/{name}',
+                                  message=topics.EVENT_GAIT_SWITCH)
+        status.values = [KeyValue(key='time', value=repr(t_ns * 1e-9)),
+                         KeyValue(key='to', value=to),
+                         KeyValue(key='amplitude', value=repr(float(amplitude))),
+                         KeyValue(key='stride_frequency', value=repr(float(frequency)))]
         msg.status.append(status)
     return msg
 

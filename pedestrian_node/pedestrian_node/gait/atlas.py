@@ -14,7 +14,7 @@ optimum with one warm-started IPOPT solve.
 Amplitude 0 is fixed ground at that stride frequency.  Everything is
 non-dimensional (mass m, length l, time sqrt(l/g)): one atlas serves every body.
 
-Rebuilt by ``crowdbridge optimize atlas`` (~2 min on 2 cores); shipped as
+Rebuilt by ``crowdbridge optimize atlas`` (~3 min on 2 cores); shipped as
 ``gaits/atlas_treadmill.json``.
 """
 
@@ -35,7 +35,8 @@ from .optimize import Request, optimize
 
 FORMAT = 'crowdbridge-gait-atlas/1'
 PATH = Path(__file__).parent / 'gaits' / 'atlas_treadmill.json'
-AMPLITUDES = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.085, 0.1)
+AMPLITUDES = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.085, 0.1, 0.125,
+              0.15, 0.2, 0.25, 0.3, 0.35)
 STRIDE_FREQUENCIES = tuple(round(0.22 + 0.02 * i, 2) for i in range(13))   # 0.22 .. 0.46
 #: summary numbers kept per point (and interpolated)
 NUMBERS = ('cost_of_transport', 'speed', 'stride_length', 'step_width', 'platform_amplitude',
@@ -93,7 +94,10 @@ def _point(amplitude, stride_frequency, sol: Solution) -> dict:
     if amplitude > 0:
         sol = _with_w(sol, canonical(sol.w))
     summary = dict(sol.summary, platform_amplitude=amplitude)
-    ctl = design.design(cycle.from_solution(sol, f'atlas a={amplitude} f={stride_frequency}'))
+    nominal = cycle.from_solution(sol, f'atlas a={amplitude} f={stride_frequency}')
+    if amplitude == 0:     # fixed ground: the feedback still knows the deck's sway
+        nominal = design.on_swaying_deck(nominal, 2 * np.pi * stride_frequency)
+    ctl = design.design(nominal)
     return {'amplitude': amplitude, 'stride_frequency': stride_frequency,
             **{k: float(summary[k]) for k in NUMBERS},
             'phase': float(summary['phase']) if amplitude > 0 else None,
@@ -169,6 +173,8 @@ class Atlas:
             w = np.array([p['w'] for p in order], dtype=float).reshape(*shape, -1)
             numbers = {k: np.array([p[k] for p in order], dtype=float).reshape(shape)
                        for k in NUMBERS}
+            gains = np.array([p['gains'] for p in order], dtype=float).reshape(*shape, 2, 6)
+            fixed = np.array([p['fixed_point'] for p in order], dtype=float).reshape(*shape, 6)
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             if isinstance(exc, GaitFileError):
                 raise
@@ -178,6 +184,8 @@ class Atlas:
         self._w = RegularGridInterpolator(axes, w, method='cubic')
         self._numbers = {k: RegularGridInterpolator(axes, v, method='cubic')
                          for k, v in numbers.items()}
+        self._gains = RegularGridInterpolator(axes, gains, method='cubic')
+        self._fixed = RegularGridInterpolator(axes, fixed, method='cubic')
         self.grid = numbers
         self.grid_w = w
 
@@ -228,6 +236,24 @@ class Atlas:
         sol = Solution(req.structure, dict(zip(_parameter_names(), p.tolist(), strict=True)),
                        w, 'interpolated', True, 0, 0.0, dict(numbers))
         return AtlasGait(amplitude, stride_frequency, numbers, sol, exact=False)
+
+
+    def controller(self, amplitude: float, stride_frequency: float, name: str = ''):
+        """The interpolated gait with its interpolated feedback (a walker's Controller).
+
+        No design runs here: a walker switching gaits in the lockstep must not
+        wait for one (the gains and fixed points of the grid were designed when
+        the atlas was built, :mod:`..walker.design`).
+        """
+        from ..walker import cycle, design
+        g = self.gait(amplitude, stride_frequency)
+        at = np.array([[amplitude, stride_frequency]])
+        nominal = cycle.from_solution(g.solution, name or f'atlas a={amplitude:.4f} '
+                                                         f'f={stride_frequency:.4f}')
+        if amplitude == 0:
+            nominal = design.on_swaying_deck(nominal, 2 * np.pi * stride_frequency)
+        return design.Controller(nominal, self._fixed(at)[0], self._gains(at)[0],
+                                 open_loop=np.array([]), closed_loop=np.array([]))
 
 
 def _parameter_names():

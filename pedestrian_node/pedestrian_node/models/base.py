@@ -51,6 +51,10 @@ class CrowdReply:
     strides: tuple[np.ndarray, np.ndarray] | None = None
     #: walkers that fell in this step, with the reason
     falls: list[tuple[int, str]] = field(default_factory=list)
+    #: re-optimising walkers that chose a new gait in this step: (walker, to, amplitude,
+    #: stride frequency), ``to`` 'deck' (a deck-locked optimum, non-dim amplitude and
+    #: frequency) or 'free'
+    switches: list[tuple[int, str, float, float]] = field(default_factory=list)
 
 
 # Parameters every model has, whatever its dynamics.

@@ -14,7 +14,11 @@ physics is :mod:`pedestrian_node.walker`.
   fraction, rad) with its ``first_side`` foot first; the feedback keeps it up;
 - ``synchronised``: every walker starts at the start of the gait's stride,
   where the gait's own deck state is (``crowdbridge run`` starts the deck
-  there: the paper's lumped crowd, walked by individual nodes).
+  there: the paper's lumped crowd, walked by individual nodes);
+- ``reoptimise``: start on ``gait`` (a fixed-ground gait like ``replay``; a
+  bridge gait in step like ``synchronised``: the defectors of a crowd in
+  step), then choose, from the deck motion it feels, its own optimum for it
+  or that first gait (:mod:`..walker.reoptimise`, the gait ``atlas``).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from ..walker import cycle, design
 from ..walker.crowd import WalkerCrowd
 from .base import CrowdModel, CrowdReply, DeckSample
 
-MODES = ('replay', 'synchronised')
+MODES = ('replay', 'synchronised', 'reoptimise')
 BALANCE = ('deck', 'body')
 SIDES = ('left', 'right')
 _GAITS: dict[str, design.Controller] = {}
@@ -123,7 +127,11 @@ class BipedCrowd(CrowdModel):
                                   'feed-forward on the deck\'s sway) or body (its own state '
                                   'only)'),
         ParameterSpec('gait_mode', '', 'replay', kind=str,
-                      description='replay (own phase) or synchronised (the gait\'s phase)'),
+                      description='replay (own phase), synchronised (the gait\'s phase) or '
+                                  'reoptimise (its own optimum for the deck motion it feels)'),
+        ParameterSpec('atlas', '', '', kind=str,
+                      description='gait atlas file of re-optimising walkers (empty: the '
+                                  'shipped one)'),
     )
 
     def __init__(self, walkers, deck_natural_frequency, deck_sway_frequency=None):
@@ -154,12 +162,37 @@ class BipedCrowd(CrowdModel):
         known = sorted(set(keys))
         controllers = [controller(g, w or None, v or None) for g, w, v in known]
         index = np.array([known.index(k) for k in keys], dtype=int)
-        sync = np.array([m == 'synchronised' for m in modes])
+        # in step at the gait's phase: synchronised walkers, and re-optimising ones that start
+        # on a gait of a moving deck (the defectors of a crowd in step)
+        sync = np.array([m == 'synchronised' or (m == 'reoptimise' and
+                                                 controllers[index[i]].gait.kind == 'bridge')
+                         for i, m in enumerate(modes)])
         phase = np.where(sync, 0.0, np.asarray(walkers['initial_phase'], dtype=float))
         side = np.array([1.0 if sync[i] else first_side_sign(controllers[index[i]].gait,
                                                                sides[i]) for i in range(n)])
         self.crowd = WalkerCrowd(controllers, index, side, phase)
         self.last = None
+        self.reoptimiser = None
+        reopt = np.flatnonzero(np.array([m == 'reoptimise' for m in modes], dtype=bool))
+        if reopt.size:
+            self._start_reoptimising(reopt, walkers, [known[index[i]] for i in reopt])
+
+    def _start_reoptimising(self, idx, walkers, keys):
+        from ..gait.atlas import Atlas
+        from ..walker.reoptimise import Reoptimiser
+        for _, _, speed in set(keys):
+            if speed:
+                raise GaitError('a re-optimising walker chooses its own speed; '
+                                'give it no speed')
+        atlases = {str(walkers['atlas'][i]) if 'atlas' in walkers else '' for i in idx}
+        if len(atlases) > 1:
+            raise GaitError(f'the re-optimising walkers of one host share one atlas; got '
+                            f'{sorted(atlases)}')
+        path = atlases.pop()
+        atlas = Atlas.load(path) if path else Atlas.load()
+        self.reoptimiser = Reoptimiser(self.crowd, idx, self.leg, atlas)
+        self.estimator = None
+        self.next_decision = 0.0
 
     def step(self, deck: DeckSample, h: float, active: np.ndarray) -> CrowdReply:
         _, psi = amplitude_and_phase(deck.position, deck.velocity, self.deck_natural_frequency)
@@ -168,8 +201,24 @@ class BipedCrowd(CrowdModel):
                                     np.full(self.count, deck.acceleration / G), float(psi))
         to_newton = self.mass * self.speed_unit / h       # momentum per walker unit -> N
         self.last = result
+        switches = []
+        if self.reoptimiser is not None:
+            switches = self._reoptimise(deck, h)
         return CrowdReply(phase=result.phase, continuous=result.lateral_momentum * to_newton,
                           impulsive=result.impulse * to_newton,
                           strides=(result.strides.walkers, result.strides.values),
                           falls=list(zip(result.fell.tolist(), result.fall_reasons,
-                                         strict=True)))
+                                         strict=True)),
+                          switches=switches)
+
+    def _reoptimise(self, deck: DeckSample, h: float):
+        """The re-optimising walkers' deck history, and their choice every so often."""
+        from ..walker.reoptimise import DECIDE_EVERY_S, DeckEstimator
+        if self.estimator is None:
+            self.estimator = DeckEstimator(h=h)
+        t = deck.t_ns * 1e-9
+        self.estimator.add(t, deck.position)
+        if t + 1e-9 < self.next_decision:
+            return []
+        self.next_decision = t + DECIDE_EVERY_S
+        return self.reoptimiser.decide(self.estimator.estimate())

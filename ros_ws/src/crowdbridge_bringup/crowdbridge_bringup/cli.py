@@ -79,9 +79,11 @@ def _add_run_options(p, sweep=False):
                                    '(energy-optimal inverted-pendulum walkers)')
     p.add_argument('--gait', help='biped: the gait to walk (a library name, e.g. planar, '
                                   'bridge_n1000_d0.4, or a gait file)')
-    p.add_argument('--gait-mode', choices=['replay', 'synchronised'],
-                   help='biped: replay from each walker\'s own phase, or all in step at '
-                        'the gait\'s phase with the deck in the gait\'s state')
+    p.add_argument('--gait-mode', choices=['replay', 'synchronised', 'reoptimise'],
+                   help='biped: replay from each walker\'s own phase, all in step at '
+                        'the gait\'s phase with the deck in the gait\'s state, or '
+                        're-optimise: each walker its own optimum for the deck motion it '
+                        'feels (the gait atlas)')
     p.add_argument('--damping-scale', type=_float, help='multiplies the deck\'s damping')
     p.add_argument('--stiffness-scale', type=_float, help='multiplies the deck\'s stiffness')
     p.add_argument('--treadmill', type=_treadmill, metavar='A_M,F_HZ',

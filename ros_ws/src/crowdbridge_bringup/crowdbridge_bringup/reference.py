@@ -44,6 +44,7 @@ class ReferenceRun:
     order: np.ndarray         # order parameter R of the walkers' phases per step
     strides: list = field(default_factory=list)   # (t, walker, statistics) per stride
     falls: list = field(default_factory=list)     # (t, walker, reason)
+    switches: list = field(default_factory=list)  # (t, walker, to, amplitude, frequency)
 
 
 def run(s: Scenario, initial_displacement: float | None = None) -> ReferenceRun:
@@ -72,6 +73,7 @@ def run(s: Scenario, initial_displacement: float | None = None) -> ReferenceRun:
                 phases.append(reply.phase)
                 out.strides += [(deck.time, name, row) for name, row in reply.strides]
                 out.falls += [(deck.time, name, why) for name, why in reply.falls]
+                out.switches += [(deck.time, *sw) for sw in reply.switches]
         if phases:
             out.order[master.step] = abs(np.mean(np.exp(1j * np.concatenate(phases))))
         master.complete_step()

@@ -285,8 +285,20 @@ def _check_gait(walkers: dict, motion, source: str) -> None:
     from pedestrian_node.gait.errors import GaitError
     from pedestrian_node.models.biped import MODES, gait_solution
     mode = walkers.get('gait_mode', 'replay')
-    if mode not in MODES:
-        raise ScenarioError(f'{source}: unknown gait_mode {mode!r}; known: {", ".join(MODES)}')
+    for m in (mode['values'] if isinstance(mode, dict) else [mode]):
+        if m not in MODES:
+            raise ScenarioError(f'{source}: unknown gait_mode {m!r}; known: {", ".join(MODES)}')
+    for name in ('balance', 'first_side', 'gait', 'atlas'):
+        if isinstance(walkers.get(name), dict):
+            raise ScenarioError(f'{source}: walkers.{name} takes one word; shares of the crowd '
+                                'are for gait_mode')
+    if walkers.get('atlas'):
+        from pedestrian_node.gait.atlas import Atlas
+        from pedestrian_node.gait.errors import GaitFileError
+        try:
+            Atlas.load(walkers['atlas'])
+        except GaitFileError as exc:
+            raise ScenarioError(str(exc)) from None
     balance = walkers.get('balance', 'deck')
     if balance not in ('deck', 'body'):
         raise ScenarioError(f'{source}: balance must be deck or body, got {balance!r}')
@@ -317,6 +329,8 @@ def _checked_distribution(name, spec, source, parameter):
     """A walker parameter's value or distribution, checked; numbers as floats."""
     where = f'{source}: walkers.{name}'
     if not parameter.numeric:
+        if isinstance(spec, dict):
+            return _checked_shares(spec, where)
         return _value(parameter, spec, where)
     if spec == 'deck':
         return spec
@@ -341,6 +355,38 @@ def _checked_distribution(name, spec, source, parameter):
     return out
 
 
+def _checked_shares(spec: dict, where: str) -> dict:
+    """``{distribution: shares, values: {word: share, ...}}``: shares of the crowd, summing to 1."""
+    if spec.get('distribution') != 'shares' or set(spec) != {'distribution', 'values'} \
+            or not isinstance(spec['values'], dict) or not spec['values']:
+        raise ScenarioError(f'{where}: a word or {{distribution: shares, values: {{word: share, '
+                            f'...}}}}, got {spec!r}')
+    shares = {str(k): _number(v, f'{where}.values.{k}') for k, v in spec['values'].items()}
+    if any(v < 0 for v in shares.values()):
+        raise ScenarioError(f'{where}: shares must be >= 0, got {shares}')
+    total = sum(shares.values())
+    if abs(total - 1.0) > 1e-9:
+        raise ScenarioError(f'{where}: shares must sum to 1, got {total:g} ({shares})')
+    return {'distribution': 'shares', 'values': shares}
+
+
+def shared_words(spec: dict, n: int, seed: int, salt: int) -> list[str]:
+    """Words for ``n`` walkers in the given shares: exact counts, a seeded order.
+
+    Counts by largest remainder (``round(share N)`` that add up to ``N``); the
+    walkers that get each word are a seeded permutation, so a share of 10 %
+    of 1000 is exactly 100 walkers, the same ones for the same seed.
+    """
+    words = list(spec['values'])
+    exact = np.array([spec['values'][w] * n for w in words])
+    counts = np.floor(exact).astype(int)
+    for k in np.argsort(-(exact - counts), kind='stable')[:n - counts.sum()]:
+        counts[k] += 1
+    labels = np.repeat(np.arange(len(words)), counts)
+    order = np.random.default_rng([seed, n, salt]).permutation(n)
+    return [words[labels[order[i]]] for i in range(n)]
+
+
 # -- the crowd -------------------------------------------------------------
 def sample_crowd(s: Scenario) -> list[dict]:
     """Every walker's parameter values, each drawn from its own seeded stream."""
@@ -348,6 +394,9 @@ def sample_crowd(s: Scenario) -> list[dict]:
     w0 = s.deck_parameters().natural_frequency
     specs = {**DEFAULT_WALKERS, **s.walkers}
     stratified = _stratified(specs, s, w0)
+    for k, (name, spec) in enumerate(sorted(specs.items())):
+        if isinstance(spec, dict) and spec.get('distribution') == 'shares':
+            stratified[name] = shared_words(spec, s.pedestrians, s.seed, 104729 + k)
     walkers = []
     for i in range(s.pedestrians):
         rng = np.random.default_rng([s.seed, i])
@@ -359,8 +408,8 @@ def sample_crowd(s: Scenario) -> list[dict]:
             spec = specs.get(p.name, p.default)
             if p.name == 'join_time' and p.name not in s.walkers:
                 spec = s.arrival.join_time(i)
-            value = spec if not p.numeric else \
-                stratified[p.name][i] if p.name in stratified else _draw(spec, rng, w0)
+            value = stratified[p.name][i] if p.name in stratified else \
+                spec if not p.numeric else _draw(spec, rng, w0)
             if value is None:
                 raise ScenarioError(f'walker {name}: no value for {p.name} ({p.unit})')
             if p.name == 'leave_time' and math.isinf(value):
@@ -480,9 +529,13 @@ def synchronised_deck(s: Scenario, walkers: list[dict]) -> dict:
     walker's leg lengths), or, on a treadmill deck, the sine starts at the
     gait's phase.  Empty for anything else.
     """
-    if s.model != 'biped' or not walkers or \
-            any(w['gait_mode'] != 'synchronised' for w in walkers):
+    if s.model != 'biped' or not walkers:
         return {}
+    in_step = [w for w in walkers if w['gait_mode'] == 'synchronised']
+    if len(in_step) < len(walkers) and (
+            not in_step or any(w['gait_mode'] == 'replay' for w in walkers)):
+        return {}     # a crowd in step (and its re-optimising defectors) only
+    walkers = in_step
     from pedestrian_node.gait.biped import ZP, ZPD
     from pedestrian_node.gait.units import G
     from pedestrian_node.models.biped import gait_solution

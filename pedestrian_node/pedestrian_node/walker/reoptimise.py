@@ -1,0 +1,150 @@
+"""Re-optimising walkers: estimate the deck motion felt, choose one's own optimal gait for it.
+
+A re-optimising walker (``gait_mode: reoptimise``) knows only the deck states
+it receives.  From the last :data:`WINDOW_S` seconds of them it estimates the
+deck's sway (:class:`DeckEstimator`: frequency from the upward zero
+crossings, amplitude from half the peak-to-peak over the whole cycles).  It
+knows nothing of the crowd's size.  Every :data:`DECIDE_EVERY_S` it chooses
+(:class:`Reoptimiser`), for its own body (in its own units):
+
+- the shaken-treadmill optimum at that amplitude and frequency, from the gait
+  atlas (:mod:`..gait.atlas`: speed and timing relative to the deck free, the
+  stride locked to the deck's period), reached by the phase adaptation of
+  :meth:`.crowd.WalkerCrowd.capture_gait`; or
+- the gait it started with (its free gait, or the gait of the crowd in step
+  it walks with), where that is cheaper;
+
+with a hysteresis of :data:`HYSTERESIS` in cost of transport, so that a walker
+does not flip between the two on noise, and a new treadmill gait only when
+the estimate has moved by more than :data:`RETARGET_AMPLITUDE` /
+:data:`RETARGET_FREQUENCY`.  The cost of the first gait is its optimizer's
+figure (for a free gait: on still ground, though it walks on the sway; for
+a bridge gait: the cooperative optimum's).
+
+Every walker of a host receives the same deck states, so one estimator per
+host stands for each walker's own (identical by construction), and each
+walker converts its result to its own units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..gait.atlas import Atlas
+from ..gait.units import G
+
+WINDOW_S = 8.0            # s of deck history a walker weighs
+DECIDE_EVERY_S = 1.0      # s between two choices
+MIN_AMPLITUDE = 0.002     # leg lengths: below this the deck is still, for a walker
+HYSTERESIS = 0.001        # cost of transport
+RETARGET_AMPLITUDE = 0.005   # leg lengths
+RETARGET_FREQUENCY = 0.005   # non-dimensional stride frequency
+GRID = 0.0025             # targets are taken on this grid (shared gaits between walkers)
+
+
+@dataclass(frozen=True)
+class DeckEstimate:
+    """The deck's sway over the window: amplitude (m) and frequency (Hz); 0 if none is seen."""
+
+    amplitude: float
+    frequency: float
+
+
+class DeckEstimator:
+    """The sway of the deck states received, over the last ``window`` seconds (SI)."""
+
+    def __init__(self, window: float = WINDOW_S, h: float = 0.01):
+        self.size = max(int(round(window / h)), 8)
+        self.t = np.zeros(self.size)
+        self.z = np.zeros(self.size)
+        self.count = 0
+
+    def add(self, t: float, position: float) -> None:
+        k = self.count % self.size
+        self.t[k], self.z[k] = t, position
+        self.count += 1
+
+    def estimate(self) -> DeckEstimate:
+        n = min(self.count, self.size)
+        if n < 8:
+            return DeckEstimate(0.0, 0.0)
+        order = np.arange(self.count - n, self.count) % self.size
+        t, z = self.t[order], self.z[order]
+        z = z - z.mean()
+        up = np.flatnonzero((z[:-1] < 0.0) & (z[1:] >= 0.0))
+        if len(up) < 2:
+            return DeckEstimate(0.0, 0.0)
+        # crossing times by linear interpolation; whole cycles between the first and last
+        tc = t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])
+        period = (tc[-1] - tc[0]) / (len(tc) - 1)
+        cycles = z[up[0]:up[-1] + 1]
+        return DeckEstimate(float(cycles.max() - cycles.min()) / 2, 1.0 / period)
+
+
+class Reoptimiser:
+    """The gait choice of a host's re-optimising walkers (indices ``walkers`` of the crowd)."""
+
+    def __init__(self, crowd, walkers: np.ndarray, leg_length: np.ndarray, atlas: Atlas):
+        self.crowd = crowd
+        self.walkers = np.asarray(walkers, dtype=int)
+        self.leg = np.asarray(leg_length, dtype=float)[self.walkers]
+        self.atlas = atlas
+        # each walker's own first gait (its free gait, or the crowd's gait in step), and
+        # what it costs on its own deck (the optimizer's figure)
+        self.free = [crowd.controllers[crowd.gait_index[i]] for i in self.walkers]
+        self.free_cost = np.array([c.gait.cost_of_transport for c in self.free])
+        self.on_deck_gait = np.zeros(len(self.walkers), dtype=bool)
+        self.target = np.full((len(self.walkers), 2), np.nan)   # (amplitude, frequency)
+        self._controllers: dict = {}
+        self.switches = 0
+        self.outside_atlas = 0
+
+    def controller(self, amplitude: float, frequency: float):
+        key = (round(amplitude / GRID) * GRID, round(frequency / GRID) * GRID)
+        if key not in self._controllers:
+            self._controllers[key] = self.atlas.controller(*key)
+        return self._controllers[key], key
+
+    def decide(self, estimate: DeckEstimate) -> list[tuple[int, str, float, float]]:
+        """Each walker's choice for ``estimate``; returns the switches begun: (walker, to, a, f)."""
+        a = estimate.amplitude / self.leg                        # leg lengths
+        f = estimate.frequency * np.sqrt(self.leg / G)           # cycles per time unit
+        live = ~self.crowd.fallen[self.walkers]
+        moving = live & (a >= MIN_AMPLITUDE)
+        inside = np.array([self.atlas.covers(min(ai, self.atlas.amplitudes[-1]), fi)
+                           for ai, fi in zip(a, f, strict=True)]) if estimate.frequency else \
+            np.zeros(len(a), dtype=bool)
+        self.outside_atlas += int((moving & ~inside).sum())
+        a = np.minimum(a, self.atlas.amplitudes[-1])
+        own = np.full(len(a), np.inf)
+        ok = moving & inside
+        if ok.any():
+            own[ok] = self.atlas.number('cost_of_transport', a[ok], f[ok])
+        better = own < self.free_cost - HYSTERESIS
+        worse = own > self.free_cost + HYSTERESIS
+        out = []
+        for k in np.flatnonzero(live):
+            i = self.walkers[k]
+            if self.on_deck_gait[k]:
+                if worse[k] or not ok[k]:
+                    self.crowd.release(i, self.free[k])
+                    self.on_deck_gait[k] = False
+                    self.target[k] = np.nan
+                    out.append((int(i), 'free', 0.0, 0.0))
+                    continue
+                moved = (abs(a[k] - self.target[k, 0]) > RETARGET_AMPLITUDE
+                         or abs(f[k] - self.target[k, 1]) > RETARGET_FREQUENCY)
+                if not moved:
+                    continue
+            elif not better[k]:
+                continue
+            ctl, key = self.controller(a[k], f[k])
+            self.crowd.capture_gait(i, ctl)
+            self.on_deck_gait[k] = True
+            self.target[k] = key
+            out.append((int(i), 'deck', key[0], key[1]))
+        self.switches += len(out)
+        return out
+

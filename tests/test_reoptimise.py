@@ -1,0 +1,130 @@
+"""Re-optimising walkers: they estimate the deck motion, lock to it, and walk their own optimum."""
+
+import math
+from collections import defaultdict
+
+import numpy as np
+import pytest
+
+from crowdbridge_bringup import reference, scenario
+from crowdbridge_bringup.cli import SCENARIOS
+from pedestrian_node.gait import library
+from pedestrian_node.gait.atlas import Atlas
+from pedestrian_node.gait.units import G
+from pedestrian_node.walker.reoptimise import DeckEstimator
+
+LEG = 0.95
+TIME_UNIT = math.sqrt(LEG / G)
+
+
+def crowd(n, seconds, walkers=None, deck=None, **kw):
+    return scenario.load(SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=n, duration=seconds, deck=deck,
+        walkers={'gait_mode': 'reoptimise', **(walkers or {})}, **kw)
+
+
+def sine(amplitude_legs, stride_frequency, leg=LEG):
+    """A treadmill deck of ``amplitude`` leg lengths at a non-dimensional stride frequency."""
+    return {'motion': 'sine', 'motion_amplitude': amplitude_legs * leg,
+            'motion_frequency': stride_frequency / math.sqrt(leg / G)}
+
+
+def per_walker(run):
+    strides = defaultdict(list)
+    for t, name, row in run.strides:
+        strides[name].append((t, row))
+    return strides
+
+
+def test_the_deck_estimate_is_the_sine_it_is_given():
+    est = DeckEstimator(window=8.0, h=0.01)
+    for k in range(1200):
+        t = 0.01 * k
+        est.add(t, 0.0665 * math.sin(2 * math.pi * 0.964 * t + 0.3) + 0.001)
+    e = est.estimate()
+    assert e.frequency == pytest.approx(0.964, rel=2e-3)
+    assert e.amplitude == pytest.approx(0.0665, rel=2e-3)
+    still = DeckEstimator()
+    for k in range(1000):
+        still.add(0.01 * k, 0.0)
+    assert still.estimate().amplitude == 0.0
+
+
+def test_reoptimising_walkers_lock_to_a_sine_deck_and_walk_its_optimum():
+    """0.07 leg lengths at stride frequency 0.30, random phases: locked within 10 strides."""
+    run = reference.run(crowd(20, 60.0, walkers={'mass': 75.0, 'leg_length': LEG},
+                              deck=sine(0.07, 0.30)))
+    assert run.falls == []
+    optimum = Atlas.load().number('cost_of_transport', 0.07, 0.30)
+    switched = {name for _, name, to, a, f in run.switches if to == 'deck'}
+    assert len(switched) == 20
+    assert {(a, f) for *_, a, f in run.switches} == {(0.07, 0.30)}
+    for name, strides in per_walker(run).items():
+        phases = np.array([row[8] for _, row in strides])
+        cost = np.array([row[3] for _, row in strides])
+        # the deck's phase at each heel-strike, from the 10th stride on: one value
+        settled = np.angle(np.exp(1j * (phases[9:] - phases[-1])))
+        assert np.abs(settled).max() < 0.15, (name, phases.round(2))
+        assert np.mean(cost[10:]) == pytest.approx(optimum, rel=0.01)
+        assert np.mean(cost[10:]) == pytest.approx(optimum, rel=0.003)   # what it does: 0.1 %
+
+
+def test_reoptimising_walkers_keep_their_free_gait_on_a_still_deck():
+    run = reference.run(crowd(10, 40.0, deck={'motion': 'sine', 'motion_amplitude': 0.0,
+                                              'motion_frequency': 1.0}))
+    assert run.falls == [] and run.switches == []
+    planar = library.load('planar').summary['cost_of_transport']
+    for strides in per_walker(run).values():
+        cost = np.mean([row[3] for _, row in strides][3:])
+        assert cost == pytest.approx(planar, rel=0.005)
+
+
+def test_heterogeneous_reoptimisers_each_walk_their_own_optimum():
+    """Each body feels the sway in its own units: its own amplitude and frequency."""
+    s = crowd(12, 60.0, deck=sine(0.06, 0.30))
+    walkers = scenario.sample_crowd(s)
+    run = reference.run(s)
+    assert run.falls == []
+    atlas = Atlas.load()
+    amp, hz = s.deck['motion_amplitude'], s.deck['motion_frequency']
+    legs = {w['name']: w['leg_length'] for w in walkers}
+    assert np.ptp(list(legs.values())) > 0.1                  # bodies differ
+    targets = {name: (a, f) for _, name, to, a, f in run.switches if to == 'deck'}
+    for name, strides in per_walker(run).items():
+        leg = legs[name]
+        a, f = amp / leg, hz * math.sqrt(leg / G)
+        assert targets[name] == pytest.approx((a, f), abs=0.0025)    # on the atlas's grid
+        own = atlas.number('cost_of_transport', *targets[name])
+        cost = np.mean([row[3] for _, row in strides][12:])
+        assert cost == pytest.approx(own, rel=0.01), name
+
+
+def test_mode_shares_give_exact_counts_and_the_same_walkers_for_a_seed():
+    s = crowd(200, 1.0, walkers={'gait_mode': {'distribution': 'shares',
+                                               'values': {'replay': 0.9, 'reoptimise': 0.1}}})
+    modes = [w['gait_mode'] for w in scenario.sample_crowd(s)]
+    assert modes.count('reoptimise') == 20 and modes.count('replay') == 180
+    assert modes == [w['gait_mode'] for w in scenario.sample_crowd(s)]
+    other = scenario.sample_crowd(s.with_overrides(seed=2))
+    assert modes != [w['gait_mode'] for w in other]
+
+
+@pytest.mark.parametrize('walkers, message', [
+    ({'gait_mode': {'distribution': 'shares', 'values': {'replay': 0.5, 'reoptimise': 0.4}}},
+     'shares must sum to 1'),
+    ({'gait_mode': {'distribution': 'shares', 'values': {'replay': 1.2, 'reoptimise': -0.2}}},
+     'shares must be >= 0'),
+    ({'gait_mode': {'distribution': 'shares', 'values': {'replay': 0.5, 'wander': 0.5}}},
+     "unknown gait_mode 'wander'"),
+    ({'atlas': '/nonexistent/atlas.json'}, 'not found'),
+])
+def test_bad_reoptimising_scenarios(walkers, message):
+    with pytest.raises(scenario.ScenarioError, match=message):
+        crowd(10, 1.0, walkers=walkers)
+
+
+def test_a_corrupt_atlas_file_is_refused(tmp_path):
+    bad = tmp_path / 'atlas.json'
+    bad.write_text('[1, 2, 3]')
+    with pytest.raises(scenario.ScenarioError, match='not a JSON object'):
+        crowd(10, 1.0, walkers={'atlas': str(bad)})
