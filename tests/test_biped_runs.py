@@ -83,3 +83,27 @@ def test_walkers_that_fall_are_recorded_with_their_reason(domain, tmp_path):
     assert summary['walkers_fallen'] == 4 and summary['walkers_lost'] == 0
     assert set(summary['fall_reasons']) <= {'leg_pull', 'foot_placement', 'envelope'}
     assert sum(summary['fall_reasons'].values()) == 4
+
+
+def test_reoptimising_walkers_over_dds_record_their_choices(domain, tmp_path):
+    """A mixed crowd on a sine deck: the re-optimisers switch, lock and save energy."""
+    sc = tmp_path / 'mixed.yaml'
+    sc.write_text('/crowd: {ros__parameters: {model: biped, walkers: {mass: 70.0, '
+                  'leg_length: 0.95, gait_mode: {distribution: shares, values: '
+                  '{replay: 0.5, reoptimise: 0.5}}}}}\n')
+    out = tmp_path / 'mixed'
+    # 0.0665 m at 0.964 Hz: 0.07 leg lengths at stride frequency 0.30 for l = 0.95 m
+    r = run_crowdbridge('run', '--scenario', sc, '--pedestrians', 8, '--per-process', 4,
+                        '--duration', 40, '--treadmill', '0.0665,0.9641', '--record', out,
+                        '--no-progress')
+    assert r.returncode == 0, r.stderr
+    run = report.load_run(out)
+    summary = report.summarize(run)
+    assert summary['walkers_fallen'] == 0
+    assert summary['walkers_that_switched'] == 4 and summary['gait_switches'] == 4
+    by_mode = summary['cost_of_transport_by_mode']
+    assert by_mode['reoptimise'] == pytest.approx(0.3491, rel=0.01)   # the treadmill optimum
+    assert by_mode['replay'] > by_mode['reoptimise'] + 0.005
+    rows = {r['walker']: r for r in report.walker_table(run)}
+    assert sorted(r['last_choice'] for r in rows.values() if r['gait_mode'] == 'reoptimise') \
+        == ['deck a=0.0700 f=0.3000'] * 4

@@ -128,3 +128,27 @@ def test_a_corrupt_atlas_file_is_refused(tmp_path):
     bad.write_text('[1, 2, 3]')
     with pytest.raises(scenario.ScenarioError, match='not a JSON object'):
         crowd(10, 1.0, walkers={'atlas': str(bad)})
+
+
+@pytest.mark.slow
+def test_defectors_from_the_lumped_optimum_walk_its_best_response():
+    """1 % of a crowd in step (0.4x, N = 1000) re-optimises: the offline best response, 1 %."""
+    from pedestrian_node.gait import equilibrium
+    s = scenario.load(SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=1000, duration=60.0, seed=3, deck={'damping_scale': 0.4},
+        walkers={'gait': 'bridge_n1000_d0.4', 'mass': 70.0, 'leg_length': LEG,
+                 'gait_mode': {'distribution': 'shares',
+                               'values': {'synchronised': 0.99, 'reoptimise': 0.01}}})
+    modes = {w['name']: w['gait_mode'] for w in scenario.sample_crowd(s)}
+    run = reference.run(s)
+    assert run.falls == []
+    coop = library.load('bridge_n1000_d0.4')
+    y = run.deck[run.deck[:, 0] > 30.0, 1]
+    assert np.ptp(y) / 2 == pytest.approx(coop.summary['platform_amplitude'] * LEG, rel=0.01)
+    late = [(modes[name], row[3]) for t, name, row in run.strides if t > 30.0]
+    defectors = np.mean([c for m, c in late if m == 'reoptimise'])
+    in_step = np.mean([c for m, c in late if m == 'synchronised'])
+    best = equilibrium.best_response(coop)['best_response']['cost_of_transport']
+    assert defectors == pytest.approx(best, rel=0.01)
+    assert in_step == pytest.approx(coop.summary['cost_of_transport'], rel=0.01)
+    assert defectors < in_step - 0.02

@@ -68,7 +68,8 @@ FALLS = ('leg_pull', 'foot_placement', 'envelope')
 #: phase adaptation (:meth:`WalkerCrowd.capture_gait`): switch within this deck phase error,
 CAPTURE_WINDOW = 0.3   # rad
 PHASE_GAIN = 0.5       # else remove this share of the error per step,
-MAX_STEP_TIME_CHANGE = 0.08   # changing the step time by at most this fraction
+MAX_STEP_TIME_CHANGE = 0.08   # changing the step time by at most this fraction,
+CAPTURE_STEPS = 20     # and switching anyway after this many steps
 #: statistics of a completed stride, in this order (msgs_doc: /crowd/strides)
 STRIDE_FIELDS = topics.STRIDE_FIELDS
 
@@ -113,6 +114,7 @@ class WalkerCrowd:
         self.pending_gait = np.full(n, -1)          # a gait to switch to at the next push-off
         self.capture = np.full(n, -1)               # a gait to switch to once in phase (below)
         self.entrained = np.zeros(n, dtype=bool)    # on a deck-locked gait: holding the phase
+        self.hunted = np.zeros(n, dtype=int)        # steps spent hunting for the phase
         self.first_side = np.where(np.asarray(first_side) < 0, -1.0, 1.0)
         self.initial_phase = np.mod(np.asarray(initial_phase, dtype=float), 2 * math.pi)
         self.s = np.zeros((NX, n))
@@ -178,7 +180,10 @@ class WalkerCrowd:
         (:data:`PHASE_GAIN`), bounded to within :data:`MAX_STEP_TIME_CHANGE`
         of its current step time.  The foot placement stays the current gait's
         feedback.  A walker in step with the deck but out of phase thus slides
-        into phase in a few strides.  Once on the new gait it goes on applying
+        into phase in a few strides.  A walker that has not reached the window
+        after :data:`CAPTURE_STEPS` steps switches anyway (a crowd that drives
+        the deck cannot shift its phase against it: the deck follows).  Once
+        on the new gait it goes on applying
         the same law at every push-off (entrainment): the gait's period is the
         atlas's, on a grid, and the deck's may differ a little from it; without
         this the phase drifts and the walker falls within a minute.
@@ -213,7 +218,9 @@ class WalkerCrowd:
         if hunting.size:
             target = self.capture[hunting]
             err, omega = self._phase_error(hunting, target)
-            now = np.abs(err) < CAPTURE_WINDOW
+            self.hunted[hunting] += 1
+            now = (np.abs(err) < CAPTURE_WINDOW) | (self.hunted[hunting] > CAPTURE_STEPS)
+            self.hunted[hunting[now]] = 0
             self.pending_gait[hunting[now]] = target[now]
             self.capture[hunting[now]] = -1
             self.entrained[hunting[now]] = True

@@ -3,7 +3,8 @@
 A re-optimising walker (``gait_mode: reoptimise``) knows only the deck states
 it receives.  From the last :data:`WINDOW_S` seconds of them it estimates the
 deck's sway (:class:`DeckEstimator`: frequency from the upward zero
-crossings, amplitude from half the peak-to-peak over the whole cycles).  It
+crossings over the window, amplitude from half the peak-to-peak of the last
+whole cycle, so that it follows a deck whose sway grows or decays).  It
 knows nothing of the crowd's size.  Every :data:`DECIDE_EVERY_S` it chooses
 (:class:`Reoptimiser`), for its own body (in its own units):
 
@@ -16,10 +17,11 @@ knows nothing of the crowd's size.  Every :data:`DECIDE_EVERY_S` it chooses
 
 with a hysteresis of :data:`HYSTERESIS` in cost of transport, so that a walker
 does not flip between the two on noise, and a new treadmill gait only when
-the estimate has moved by more than :data:`RETARGET_AMPLITUDE` /
-:data:`RETARGET_FREQUENCY`.  The cost of the first gait is its optimizer's
-figure (for a free gait: on still ground, though it walks on the sway; for
-a bridge gait: the cooperative optimum's).
+the estimate has moved by more than :data:`RETARGET_AMPLITUDE` (or
+:data:`RETARGET_SHARE` of the amplitude) or :data:`RETARGET_FREQUENCY`.
+The cost of the first gait is its optimizer's figure (for a free gait: on
+still ground, though it walks on the sway; for a bridge gait: the
+cooperative optimum's).
 
 Every walker of a host receives the same deck states, so one estimator per
 host stands for each walker's own (identical by construction), and each
@@ -39,7 +41,8 @@ WINDOW_S = 8.0            # s of deck history a walker weighs
 DECIDE_EVERY_S = 1.0      # s between two choices
 MIN_AMPLITUDE = 0.002     # leg lengths: below this the deck is still, for a walker
 HYSTERESIS = 0.001        # cost of transport
-RETARGET_AMPLITUDE = 0.005   # leg lengths
+RETARGET_AMPLITUDE = 0.005   # leg lengths, or
+RETARGET_SHARE = 0.1         # this share of the amplitude, whichever is more
 RETARGET_FREQUENCY = 0.005   # non-dimensional stride frequency
 GRID = 0.0025             # targets are taken on this grid (shared gaits between walkers)
 
@@ -79,8 +82,8 @@ class DeckEstimator:
         # crossing times by linear interpolation; whole cycles between the first and last
         tc = t[up] - z[up] * (t[up + 1] - t[up]) / (z[up + 1] - z[up])
         period = (tc[-1] - tc[0]) / (len(tc) - 1)
-        cycles = z[up[0]:up[-1] + 1]
-        return DeckEstimate(float(cycles.max() - cycles.min()) / 2, 1.0 / period)
+        last = z[up[-2]:up[-1] + 1]          # the amplitude of the last whole cycle
+        return DeckEstimate(float(last.max() - last.min()) / 2, 1.0 / period)
 
 
 class Reoptimiser:
@@ -134,7 +137,8 @@ class Reoptimiser:
                     self.target[k] = np.nan
                     out.append((int(i), 'free', 0.0, 0.0))
                     continue
-                moved = (abs(a[k] - self.target[k, 0]) > RETARGET_AMPLITUDE
+                moved = (abs(a[k] - self.target[k, 0]) > max(RETARGET_AMPLITUDE,
+                                                            RETARGET_SHARE * a[k])
                          or abs(f[k] - self.target[k, 1]) > RETARGET_FREQUENCY)
                 if not moved:
                     continue

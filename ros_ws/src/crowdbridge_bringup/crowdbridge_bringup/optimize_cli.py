@@ -61,7 +61,8 @@ def add_parsers(sub, float_type):
     fig = sub.add_parser('figure', help="run the sweep behind one of the paper's figures, or "
                                         "a figure of the biped walkers (envelope, crowds)")
     fig.add_argument('name', choices=['2a', '3ab', '3cd', 's1', 's4', 's6', 's7', 'envelope',
-                                      'crowds'])
+                                      'crowds', 'equilibrium', 'defectors',
+                                      'onset_reoptimise'])
     fig.add_argument('--out', type=Path, default=Path('runs/figures'))
     fig.add_argument('--replot', action='store_true',
                      help='redraw the PNG from an earlier run\'s CSV in --out, without sweeping')
@@ -192,8 +193,9 @@ def cmd_figure(args) -> int:
     from pedestrian_node.gait import figures
     from pedestrian_node.gait.errors import GaitError
 
-    from . import walker_figures
-    sweeps = {**figures.FIGURES, **walker_figures.FIGURES}
+    from . import equilibrium_figures, reoptimise_figures, walker_figures
+    sweeps = {**figures.FIGURES, **walker_figures.FIGURES, **equilibrium_figures.FIGURES,
+              **reoptimise_figures.FIGURES}
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / f'figure_{args.name}.csv'
     if args.replot:
@@ -219,10 +221,15 @@ def cmd_figure(args) -> int:
 
 def _plot_and_report(args, rows) -> int:
     """PNG and findings (JSON) of a figure's rows; prints the findings."""
-    from . import walker_figures
+    from . import equilibrium_figures, reoptimise_figures, walker_figures
     from .paper_figures import plot
     if args.name in walker_figures.FIGURES:
         plot = walker_figures.plot
+    if args.name in reoptimise_figures.FIGURES:
+        plot = reoptimise_figures.plot
+    if args.name in equilibrium_figures.FIGURES:
+        def plot(name, rows, path):
+            return equilibrium_figures.plot(rows, path)
     png, notes = plot(args.name, rows, args.out / f'figure_{args.name}.png')
     (args.out / f'figure_{args.name}.json').write_text(json.dumps(notes, indent=1) + '\n')
     for line in notes.get('findings', []):

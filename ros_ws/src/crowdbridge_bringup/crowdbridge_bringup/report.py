@@ -44,6 +44,8 @@ class RunData:
     falls: dict = field(default_factory=dict)
     #: each walker's parameters, from the run's resolved scenario.yaml (if there)
     bodies: dict = field(default_factory=dict)
+    #: re-optimising walkers' gait choices: walker -> [(t, to, amplitude, stride frequency)]
+    switches: dict = field(default_factory=dict)
 
 
 def load_run(directory: str | Path) -> RunData:
@@ -57,6 +59,7 @@ def load_run(directory: str | Path) -> RunData:
     lost: list[str] = []
     strides: list = []
     falls: dict = {}
+    switches: dict = {}
     info = {}
     finished = False
     try:
@@ -86,6 +89,10 @@ def load_run(directory: str | Path) -> RunData:
                             falls[s.name.rsplit('/', 1)[-1]] = (
                                 float(values['time']), values['reason'],
                                 float(values['deck_amplitude_m']))
+                        elif s.message == topics.EVENT_GAIT_SWITCH:
+                            switches.setdefault(s.name.rsplit('/', 1)[-1], []).append(
+                                (float(values['time']), values['to'],
+                                 float(values['amplitude']), float(values['stride_frequency'])))
                         elif s.message == topics.EVENT_STARTED:
                             info = values
                         elif s.message == topics.EVENT_FINISHED:
@@ -109,7 +116,8 @@ def load_run(directory: str | Path) -> RunData:
         natural_frequency=float(info.get('deck_natural_frequency_rad_s', 'nan')),
         walkers=int(info.get('walkers', 0)),
         lost=lost, coupling_step=float(info.get('coupling_step_s', 'nan')),
-        finished=finished, strides=strides, falls=falls, bodies=_bodies(directory))
+        finished=finished, strides=strides, falls=falls, bodies=_bodies(directory),
+        switches=switches)
 
 
 def _bodies(directory: Path) -> dict:
@@ -155,7 +163,9 @@ def walker_table(run: RunData, steady_fraction: float = 0.25) -> list[dict]:
             'step_width_m': float(np.mean([r[i_width] * leg for r in steady])) if steady
             else float('nan'),
             'fell_at_s': fell[0] if fell else None, 'fall_reason': fell[1] if fell else None,
-            'deck_amplitude_at_fall_m': fell[2] if fell else None})
+            'deck_amplitude_at_fall_m': fell[2] if fell else None,
+            'gait_switches': len(run.switches.get(name, [])),
+            'last_choice': _choice(run.switches.get(name))})
     return rows
 
 
@@ -191,6 +201,14 @@ def summarize(run: RunData, steady_fraction: float = 0.25) -> dict:
     } | (_biped_summary(run, steady_fraction) if (run.strides or run.falls) else {})
 
 
+def _choice(switches) -> str | None:
+    """A re-optimising walker's last choice: ``deck a=... f=...`` (non-dim) or ``free``."""
+    if not switches:
+        return None
+    _, to, a, f = switches[-1]
+    return f'deck a={a:.4f} f={f:.4f}' if to == 'deck' else to
+
+
 def _biped_summary(run: RunData, steady_fraction: float) -> dict:
     """Realised gait of biped walkers: cost of transport, stride frequency, width, falls."""
     rows = walker_table(run, steady_fraction)
@@ -206,6 +224,12 @@ def _biped_summary(run: RunData, steady_fraction: float) -> dict:
         if walking else float('nan'),
         'step_width_m': float(np.nanmean([r['step_width_m'] for r in walking]))
         if walking else float('nan'),
+        # by gait mode (a crowd in step and its re-optimising defectors, ...)
+        'cost_of_transport_by_mode': {
+            m: float(np.mean([r['cost_of_transport'] for r in walking if r['gait_mode'] == m]))
+            for m in sorted({str(r['gait_mode']) for r in walking if r['gait_mode']})},
+        'gait_switches': sum(len(v) for v in run.switches.values()),
+        'walkers_that_switched': len(run.switches),
     }
 
 

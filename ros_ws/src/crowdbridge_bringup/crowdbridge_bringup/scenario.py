@@ -531,14 +531,15 @@ def synchronised_deck(s: Scenario, walkers: list[dict]) -> dict:
     """
     if s.model != 'biped' or not walkers:
         return {}
-    in_step = [w for w in walkers if w['gait_mode'] == 'synchronised']
-    if len(in_step) < len(walkers) and (
-            not in_step or any(w['gait_mode'] == 'replay' for w in walkers)):
-        return {}     # a crowd in step (and its re-optimising defectors) only
-    walkers = in_step
     from pedestrian_node.gait.biped import ZP, ZPD
     from pedestrian_node.gait.units import G
     from pedestrian_node.models.biped import gait_solution
+
+    def in_step(w):     # re-optimisers on a bridge gait start in step too (the defectors)
+        return w['gait_mode'] == 'synchronised' or (
+            w['gait_mode'] == 'reoptimise' and gait_solution(w['gait']).structure.kind == 'bridge')
+    if not all(in_step(w) for w in walkers):
+        return {}
     from pedestrian_node.walker.cycle import from_solution
     gait = from_solution(gait_solution(walkers[0]['gait']), walkers[0]['gait'])
     zp, zpd = float(gait.start[ZP]), float(gait.start[ZPD])

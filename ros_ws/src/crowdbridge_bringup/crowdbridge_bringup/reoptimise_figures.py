@@ -1,0 +1,216 @@
+"""Figures of re-optimising walkers: defectors from the lumped optimum, and onset sweeps.
+
+    crowdbridge figure defectors --out docs/figures   # a crowd in step, a share re-optimising
+    crowdbridge figure onset_reoptimise --out docs/figures   # deck sway against crowd size
+
+Both run the in-process reference loop (bit-identical to a ROS run) on two
+processes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from crowdbridge_protocol import topics
+
+COT = topics.STRIDE_FIELDS.index('cost_of_transport')
+SHARES = (0.0, 0.01, 0.1, 0.5, 1.0)
+DEFECTOR_SECONDS = 200.0
+WINDOWS = (0, 5, 10, 15, 20, 30, 40, 60, 80, 100, 125, 150, 175, 200)
+ONSET_SIZES = (50, 150, 300, 1000, 3000)
+ONSET_SECONDS = 200.0
+#: protocols of the onset sweep: (name, what the walkers are)
+PROTOCOLS = {
+    'free_identical': 'identical walkers (70 kg, 0.95 m) replaying the planar optimum from '
+                      'random phases',
+    'reoptimise_identical': 'identical walkers re-optimising, from random phases',
+    'reoptimise_heterogeneous': 'heterogeneous walkers re-optimising (mass N(75, 10) kg, leg '
+                                'length N(0.95, 0.07) m), from random phases',
+    'reoptimise_build_up': 'heterogeneous re-optimisers joining 10 at a time every 5 s '
+                           '(the Belykh et al. 2021 protocol)',
+}
+
+
+def _base():
+    from .cli import SCENARIOS
+    from .scenario import load
+    return load(SCENARIOS / 'biped.yaml')
+
+
+def defector_run(share: float, n: int = 1000, seconds: float = DEFECTOR_SECONDS) -> list[dict]:
+    """The lumped optimum (0.4x, N = 1000) walked in step, ``share`` of it re-optimising."""
+    from .reference import run
+    from .scenario import sample_crowd
+    mode = ('synchronised' if share == 0 else 'reoptimise' if share == 1 else
+            {'distribution': 'shares', 'values': {'synchronised': 1 - share,
+                                                  'reoptimise': share}})
+    s = _base().with_overrides(pedestrians=n, per_process=1000, duration=seconds, seed=3,
+                               deck={'damping_scale': 0.4},
+                               walkers={'gait': 'bridge_n1000_d0.4', 'mass': 70.0,
+                                        'leg_length': 0.95, 'gait_mode': mode})
+    modes = {w['name']: w['gait_mode'] for w in sample_crowd(s)}
+    result = run(s)
+    t, y = result.deck[:, 0], result.deck[:, 1]
+    falls = {name: tt for tt, name, _ in result.falls}
+    rows = []
+    for a, b in zip(WINDOWS[:-1], WINDOWS[1:], strict=True):
+        m = (t >= a) & (t < b)
+        cost = {'synchronised': [], 'reoptimise': []}
+        for tt, name, row in result.strides:
+            if a <= tt < b:
+                cost[modes[name]].append(row[COT])
+        rows.append({'share': share, 't_from_s': a, 't_to_s': b,
+                     'deck_amplitude_m': float(np.ptp(y[m]) / 2) if m.any() else math.nan,
+                     'cost_in_step': float(np.mean(cost['synchronised']))
+                     if cost['synchronised'] else math.nan,
+                     'cost_reoptimising': float(np.mean(cost['reoptimise']))
+                     if cost['reoptimise'] else math.nan,
+                     'walkers_fallen_by_then': sum(1 for v in falls.values() if v < b),
+                     'first_fall_s': min(falls.values(), default=math.nan),
+                     'gait_switches': len(result.switches)})
+    return rows
+
+
+def defectors(pool=None, progress=None) -> list[dict]:
+    mapper = pool.map if pool is not None else map
+    rows = []
+    for k, block in enumerate(mapper(defector_run, SHARES)):
+        rows += block
+        if progress:
+            progress(k + 1, len(SHARES))
+    return rows
+
+
+def onset_run(case) -> dict:
+    """One crowd of a protocol on the free deck, started 10 mm out."""
+    from .reference import run
+    from .scenario import Arrival
+    protocol, n, damping = case
+    walkers = {'gait_mode': 'replay' if protocol == 'free_identical' else 'reoptimise'}
+    if protocol in ('free_identical', 'reoptimise_identical'):
+        walkers.update(mass=70.0, leg_length=0.95)
+    s = _base().with_overrides(pedestrians=n, per_process=1000, duration=ONSET_SECONDS, seed=1,
+                               deck={'damping_scale': damping, 'initial_displacement': 0.01},
+                               walkers=walkers)
+    if protocol == 'reoptimise_build_up':
+        s = replace(s, arrival=Arrival(initial=10, batch=10, interval=5.0),
+                    duration=max(ONSET_SECONDS, 5.0 * n / 10 + 60.0))
+    result = run(s)
+    t, y = result.deck[:, 0], result.deck[:, 1]
+    steady = t >= t[-1] - 0.25 * ONSET_SECONDS
+    late = [row[COT] for tt, _, row in result.strides if tt >= t[-1] - 0.25 * ONSET_SECONDS]
+    return {'protocol': protocol, 'pedestrians': n, 'damping_scale': damping,
+            'duration_s': float(t[-1] + 0.01),
+            'deck_amplitude_m': float(np.ptp(y[steady]) / 2),
+            'deck_peak_m': float(np.abs(y).max()),
+            'order_parameter': float(np.nanmean(result.order[steady])),
+            'cost_of_transport': float(np.mean(late)) if late else math.nan,
+            'walkers_fallen': len(result.falls),
+            'gait_switches': len(result.switches),
+            'walkers_on_deck_gaits': len({name for _, name, to, *_ in result.switches
+                                          if to == 'deck'})}
+
+
+def onset(pool=None, progress=None) -> list[dict]:
+    mapper = pool.map if pool is not None else map
+    cases = [(p, n, d) for p in PROTOCOLS for d in (1.0, 0.4) for n in ONSET_SIZES]
+    rows = []
+    for k, row in enumerate(mapper(onset_run, cases)):
+        rows.append(row)
+        if progress:
+            progress(k + 1, len(cases))
+    return rows
+
+
+FIGURES = {'defectors': defectors, 'onset_reoptimise': onset}
+
+
+def plot(name: str, rows: list[dict], path):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    if name == 'defectors':
+        return _plot_defectors(plt, rows, path)
+    return _plot_onset(plt, rows, path)
+
+
+def _plot_defectors(plt, rows, path):
+    from pedestrian_node.gait import library
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.4))
+    shares = sorted({float(r['share']) for r in rows})
+    steady = {}
+    for share in shares:
+        rs = [r for r in rows if float(r['share']) == share]
+        mid = [(float(r['t_from_s']) + float(r['t_to_s'])) / 2 for r in rs]
+        ax.plot(mid, [float(r['deck_amplitude_m']) * 1e3 for r in rs], 'o-', ms=3,
+                label=f'{share:.0%} re-optimising')
+        last = rs[-1]
+        steady[share] = last
+    ax.set_xlabel('time [s]')
+    ax.set_ylabel('deck amplitude [mm] (half peak-to-peak per window)')
+    ax.set_title('Lumped optimum (0.4x, N = 1000) in step, with defectors')
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    coop = library.load('bridge_n1000_d0.4').summary['cost_of_transport']
+    bx.axhline(coop, color='C0', ls=':', label=f'cooperative optimum {coop:.4f}')
+    xs = list(range(len(shares)))
+    bx.plot(xs, [float(steady[s]['cost_in_step']) for s in shares], 'o-', label='walkers in step')
+    bx.plot(xs, [float(steady[s]['cost_reoptimising']) for s in shares], 's-',
+            label='re-optimising walkers')
+    bx.set_xticks(xs, [f'{s:.0%}' for s in shares])
+    bx.set_xlabel('share of the crowd re-optimising')
+    bx.set_ylabel(f'realised cost of transport ({rows[-1]["t_from_s"]}-{rows[-1]["t_to_s"]} s)')
+    bx.grid(alpha=0.3)
+    bx.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    findings = []
+    for s in shares:
+        r = steady[s]
+        findings.append(
+            f'{s:.0%} re-optimising: deck {float(r["deck_amplitude_m"]) * 1e3:.0f} mm at '
+            f'{r["t_from_s"]}-{r["t_to_s"]} s, cost in step {float(r["cost_in_step"]):.4f}, '
+            f're-optimising {float(r["cost_reoptimising"]):.4f}, fallen '
+            f'{r["walkers_fallen_by_then"]} (first at {float(r["first_fall_s"]):.1f} s)')
+    return path, {'findings': findings}
+
+
+def _plot_onset(plt, rows, path):
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    styles = dict(zip(PROTOCOLS, ('o-', 's-', '^-', 'v-'), strict=True))
+    for protocol in PROTOCOLS:
+        for d, ls in ((1.0, '-'), (0.4, '--')):
+            rs = sorted((r for r in rows if r['protocol'] == protocol
+                         and float(r['damping_scale']) == d), key=lambda r: int(r['pedestrians']))
+            if not rs:
+                continue
+            n = [int(r['pedestrians']) for r in rs]
+            style = styles[protocol].replace('-', ls)
+            axes[0].plot(n, [max(float(r['deck_amplitude_m']), 1e-7) * 1e3 for r in rs], style,
+                         ms=4, label=f'{protocol}, {d:g}x')
+            axes[1].plot(n, [float(r['order_parameter']) for r in rs], style, ms=4)
+            axes[2].plot(n, [float(r['cost_of_transport']) for r in rs], style, ms=4)
+    for ax, label in zip(axes, ('steady deck amplitude [mm] (start 10 mm)',
+                                'order parameter R', 'realised cost of transport'),
+                         strict=True):
+        ax.set_xscale('log')
+        ax.set_xlabel('crowd size N (walker nodes)')
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].set_yscale('log')
+    axes[0].axhline(10, color='0.5', lw=0.8, ls=':')
+    axes[0].legend(fontsize=6)
+    fig.suptitle('Onset of sway with individual walkers: Millennium deck, 200 s')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    findings = [f'{r["protocol"]}, N = {r["pedestrians"]}, {float(r["damping_scale"]):g}x: deck '
+                f'{float(r["deck_amplitude_m"]) * 1e3:.3g} mm (peak '
+                f'{float(r["deck_peak_m"]) * 1e3:.3g}), R {float(r["order_parameter"]):.2f}, '
+                f'cost {float(r["cost_of_transport"]):.4f}, fallen {r["walkers_fallen"]}, on deck '
+                f'gaits {r["walkers_on_deck_gaits"]}' for r in rows]
+    return path, {'findings': findings}
