@@ -36,6 +36,10 @@ def test_bad_run_options(tmp_path, args, message):
     ('/crowd: {ros__parameters: {walkers: {heigth: 1.8}}}',
      "unknown walker parameter(s) ['heigth']"),
     ('/crowd: {ros__parameters: {pedestrians: 0}}', 'at least one pedestrian'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {resolve_budget: -1.0}}}',
+     'resolve_budget must be >= 0'),
+    ('/crowd: {ros__parameters: {model: biped, walkers: {gait_mode: {distribution: shares, '
+     'values: {replay: 0.5, reoptimise: 0.6}}}}}', 'shares must sum to 1'),
     ('/bridge: {ros__parameters: {stifness: 1.0}}',
      "unknown parameter(s) in /bridge: ['stifness']"),
     ('/bridge: [1, 2', 'is not valid YAML'),
@@ -248,3 +252,15 @@ def test_a_gait_file_that_is_not_one_is_refused(tmp_path):
                         '--record', tmp_path / 'run', '--no-progress', timeout=60)
     assert r.returncode == 2 and 'not a crowdbridge-gait file' in r.stderr, r.stderr
     assert r.stderr.count('\n') == 1 and not (tmp_path / 'run').exists()
+
+
+@pytest.mark.slow
+def test_figure_equilibrium_finds_no_swaying_equilibrium_and_says_why(tmp_path):
+    r = run_crowdbridge('figure', 'equilibrium', '--out', tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr
+    notes = json.loads((tmp_path / 'figure_equilibrium.json').read_text())
+    assert notes['equilibria_found'] == 0 and notes['max_deck_work_per_stride'] < 0
+    assert any(line.startswith('why: damping') for line in notes['findings'])
+    assert (tmp_path / 'figure_equilibrium.png').stat().st_size > 10_000
+    rows = (tmp_path / 'figure_equilibrium.csv').read_text().splitlines()
+    assert len(rows) == 1 + 20 + 17 * 13          # equilibria + moving-deck atlas points

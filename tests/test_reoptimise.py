@@ -152,3 +152,72 @@ def test_defectors_from_the_lumped_optimum_walk_its_best_response():
     assert defectors == pytest.approx(best, rel=0.01)
     assert in_step == pytest.approx(coop.summary['cost_of_transport'], rel=0.01)
     assert defectors < in_step - 0.02
+
+
+def failing_solve(key, atlas_path=''):
+    raise RuntimeError(f'no optimum at {key} (a test)')
+
+
+def slow_solve(key, atlas_path=''):
+    import time
+    time.sleep(30)
+
+
+@pytest.mark.slow
+def test_exact_resolves_run_beside_the_lockstep_and_walkers_move_onto_them(monkeypatch):
+    """With a budget, each target's exact optimum is solved and its walkers take it.
+
+    The in-process loop runs ~20x faster than real time, so an answer takes
+    ~100 simulated seconds here; "late" is set out of the way for this test.
+    """
+    from pedestrian_node.walker import resolver
+    monkeypatch.setattr(resolver, 'LATE_S', 1e9)
+    run = reference.run(crowd(6, 400.0, walkers={'mass': 75.0, 'leg_length': LEG,
+                                                 'resolve_budget': 5.0},
+                              deck=sine(0.045, 0.31)))
+    assert run.falls == []
+    solved = [r for r in run.resolves if r[3] == 'solved']
+    assert len(solved) == 1 and 0 < solved[0][4] < 60       # one target: one solve
+    moved = [t for t, name, to, *_ in run.switches if to == 'exact']
+    assert len(moved) == 6 and max(moved) < 300.0
+    optimum = Atlas.load().number('cost_of_transport', 0.045, 0.31)
+    late = [row[3] for t, _, row in run.strides if t > max(moved) + 30.0]
+    assert np.mean(late) == pytest.approx(optimum, rel=0.01)
+
+
+def test_a_failed_or_late_resolve_leaves_the_walkers_on_the_atlas_gait():
+    from pedestrian_node.walker.resolver import LATE_S, Resolver
+    for solve, status in ((failing_solve, 'failed'), (slow_solve, 'late')):
+        r = Resolver(1.0, solve=solve)
+        r.request((0.05, 0.3), 1.0)
+        r.request((0.05, 0.3), 1.5)                 # once per target
+        got, t = [], 1.0
+        while not r.stats.failed and not r.stats.late and t < 60.0:
+            got += r.collect(t)
+            t += 0.5
+            import time
+            time.sleep(0.05 if status == 'late' else 0.5)
+        events = r.take_events()
+        r.close()
+        assert got == [] and [e[1] for e in events] == [status]
+        assert r.stats.requested == 1
+        if status == 'failed':
+            assert 'no optimum' in events[0][3]
+        else:
+            assert t - 1.0 > LATE_S
+
+
+def test_no_resolve_without_budget_and_none_over_it():
+    from pedestrian_node.walker.resolver import Resolver
+    r = Resolver(0.0)
+    r.request((0.05, 0.3), 1.0)
+    assert r.stats.requested == 0 and r.pool is None
+    r = Resolver(0.1)
+    r.spent = 1.0                                   # 1 s of solving by t = 5 s: over 0.1 s/s
+    r.request((0.05, 0.3), 5.0)
+    assert r.stats.skipped == 1 and r.stats.requested == 0 and r.pool is None
+
+
+def test_a_negative_budget_is_refused():
+    with pytest.raises(scenario.ScenarioError, match='resolve_budget must be >= 0'):
+        scenario.sample_crowd(crowd(4, 1.0, walkers={'resolve_budget': -1.0}))

@@ -71,6 +71,7 @@ EVENT_LEFT = 'left'
 EVENT_LOST = 'lost'
 EVENT_FELL = 'fell'
 EVENT_GAIT_SWITCH = 'gait_switch'
+EVENT_RESOLVE = 'gait_resolve'
 EVENT_FINISHED = 'finished'
 
 

@@ -36,6 +36,7 @@ class HostReply:
     strides: list = field(default_factory=list)   # (walker, stride statistics) completed
     falls: list = field(default_factory=list)     # (walker, reason) that fell
     switches: list = field(default_factory=list)  # (walker, to, amplitude, frequency)
+    resolves: list = field(default_factory=list)  # exact re-solves: (key, status, s, detail)
 
 
 class CrowdHost:
@@ -99,4 +100,4 @@ class CrowdHost:
         falls = [(self.names[w], why) for w, why in reply.falls]
         switches = [(self.names[w], *rest) for w, *rest in reply.switches]
         return HostReply(t_ns, self._names, changed, reply.continuous[i], reply.impulsive[i],
-                         reply.phase[i], strides, falls, switches)
+                         reply.phase[i], strides, falls, switches, reply.resolves)

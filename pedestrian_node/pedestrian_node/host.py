@@ -144,6 +144,14 @@ class HostNode(Node):
                                                  self.deck_natural_frequency))
         if reply.switches:
             self.events_pub.publish(switch_message(reply.t_ns, reply.switches))
+        if reply.resolves:
+            for key, status, _seconds, detail in reply.resolves:
+                if status == 'failed':
+                    self.get_logger().warn(f'exact re-solve at amplitude {key[0]:.4f}, stride '
+                                           f'frequency {key[1]:.4f} failed ({detail}); its '
+                                           'walkers stay on the atlas\'s gait')
+            self.events_pub.publish(resolve_message(reply.t_ns, self.get_name(),
+                                                    reply.resolves))
 
     def _on_events(self, msg: DiagnosticArray):
         if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED for s in msg.status):
@@ -193,6 +201,23 @@ def switch_message(t_ns: int, switches) -> DiagnosticArray:
     return msg
 
 
+def resolve_message(t_ns: int, host: str, resolves) -> DiagnosticArray:
+    """``gait_resolve`` events on /crowd/events: a host's exact re-solves that ended."""
+    msg = DiagnosticArray()
+    topics.ns_to_stamp(t_ns, msg.header.stamp)
+    for (amplitude, frequency), status, seconds, detail in resolves:
+        level = DiagnosticStatus.WARN if status in ('failed', 'late') else DiagnosticStatus.OK
+        s = DiagnosticStatus(level=level, name=f'/crowd/{host}', message=topics.EVENT_RESOLVE)
+        s.values = [KeyValue(key='time', value=repr(t_ns * 1e-9)),
+                    KeyValue(key='status', value=status),
+                    KeyValue(key='amplitude', value=repr(float(amplitude))),
+                    KeyValue(key='stride_frequency', value=repr(float(frequency))),
+                    KeyValue(key='seconds', value=repr(float(seconds))),
+                    KeyValue(key='detail', value=detail)]
+        msg.status.append(s)
+    return msg
+
+
 def main(argv=None):
     """Entry script ``pedestrian_node``: one host process."""
     qos.use_fastdds_profile()
@@ -217,6 +242,7 @@ def main(argv=None):
         executor = None      # its wait set holds the subscriptions about to be destroyed
         leave_after_readers(host, [host.deck_sub, host.events_sub],
                             [host.force_pub, host.strides_pub, host.events_pub])
+    host.crowd.model.close()
     for w in host.walker_nodes:
         w.destroy_node()
     host.destroy_node()

@@ -55,6 +55,9 @@ class CrowdReply:
     #: stride frequency), ``to`` 'deck' (a deck-locked optimum, non-dim amplitude and
     #: frequency) or 'free'
     switches: list[tuple[int, str, float, float]] = field(default_factory=list)
+    #: exact re-solves of the host that ended in this step: ((amplitude, frequency), status,
+    #: seconds, detail), status solved, failed, late or skipped
+    resolves: list = field(default_factory=list)
 
 
 # Parameters every model has, whatever its dynamics.
@@ -95,3 +98,6 @@ class CrowdModel(ABC):
     @abstractmethod
     def step(self, deck: DeckSample, h: float, active: np.ndarray) -> CrowdReply:
         """Advance the active walkers over ``[t, t + h)`` against ``deck``."""
+
+    def close(self) -> None:  # noqa: B027 (a hook most models need not override)
+        """Release what the model holds beside the walkers (worker processes); a no-op here."""

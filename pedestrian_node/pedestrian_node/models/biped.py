@@ -132,6 +132,10 @@ class BipedCrowd(CrowdModel):
         ParameterSpec('atlas', '', '', kind=str,
                       description='gait atlas file of re-optimising walkers (empty: the '
                                   'shipped one)'),
+        ParameterSpec('resolve_budget', 's/s', 0.0, 0.0, True,
+                      're-optimising walkers: seconds of exact IPOPT re-solves per simulated '
+                      'second their host may spend beside the lockstep (0: atlas only; the '
+                      'same for every walker of a host)'),
     )
 
     def __init__(self, walkers, deck_natural_frequency, deck_sway_frequency=None):
@@ -190,7 +194,17 @@ class BipedCrowd(CrowdModel):
                             f'{sorted(atlases)}')
         path = atlases.pop()
         atlas = Atlas.load(path) if path else Atlas.load()
-        self.reoptimiser = Reoptimiser(self.crowd, idx, self.leg, atlas)
+        budgets = {float(walkers['resolve_budget'][i]) if 'resolve_budget' in walkers else 0.0
+                   for i in idx}
+        if len(budgets) > 1:
+            raise GaitError(f'the re-optimising walkers of one host share one resolve_budget; '
+                            f'got {sorted(budgets)}')
+        budget = budgets.pop()
+        resolver = None
+        if budget > 0:
+            from ..walker.resolver import Resolver
+            resolver = Resolver(budget, path)
+        self.reoptimiser = Reoptimiser(self.crowd, idx, self.leg, atlas, resolver)
         self.estimator = None
         self.next_decision = 0.0
 
@@ -201,15 +215,16 @@ class BipedCrowd(CrowdModel):
                                     np.full(self.count, deck.acceleration / G), float(psi))
         to_newton = self.mass * self.speed_unit / h       # momentum per walker unit -> N
         self.last = result
-        switches = []
+        switches, resolves = [], []
         if self.reoptimiser is not None:
             switches = self._reoptimise(deck, h)
+            resolves = self.resolve_events()
         return CrowdReply(phase=result.phase, continuous=result.lateral_momentum * to_newton,
                           impulsive=result.impulse * to_newton,
                           strides=(result.strides.walkers, result.strides.values),
                           falls=list(zip(result.fell.tolist(), result.fall_reasons,
                                          strict=True)),
-                          switches=switches)
+                          switches=switches, resolves=resolves)
 
     def _reoptimise(self, deck: DeckSample, h: float):
         """The re-optimising walkers' deck history, and their choice every so often."""
@@ -221,4 +236,14 @@ class BipedCrowd(CrowdModel):
         if t + 1e-9 < self.next_decision:
             return []
         self.next_decision = t + DECIDE_EVERY_S
-        return self.reoptimiser.decide(self.estimator.estimate())
+        return self.reoptimiser.decide(self.estimator.estimate(), t)
+
+    def resolve_events(self):
+        """Exact re-solves since the last call: (key, status, seconds, detail)."""
+        r = self.reoptimiser.resolver if self.reoptimiser is not None else None
+        return r.take_events() if r is not None else []
+
+    def close(self) -> None:
+        r = self.reoptimiser.resolver if self.reoptimiser is not None else None
+        if r is not None:
+            r.close()

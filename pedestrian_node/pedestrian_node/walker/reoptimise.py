@@ -23,6 +23,10 @@ The cost of the first gait is its optimizer's figure (for a free gait: on
 still ground, though it walks on the sway; for a bridge gait: the
 cooperative optimum's).
 
+With a ``resolve_budget`` the host also solves each target's exact optimum
+beside the lockstep (:mod:`.resolver`) and moves its walkers onto it when it
+is back.
+
 Every walker of a host receives the same deck states, so one estimator per
 host stands for each walker's own (identical by construction), and each
 walker converts its result to its own units.
@@ -89,8 +93,11 @@ class DeckEstimator:
 class Reoptimiser:
     """The gait choice of a host's re-optimising walkers (indices ``walkers`` of the crowd)."""
 
-    def __init__(self, crowd, walkers: np.ndarray, leg_length: np.ndarray, atlas: Atlas):
+    def __init__(self, crowd, walkers: np.ndarray, leg_length: np.ndarray, atlas: Atlas,
+                 resolver=None):
         self.crowd = crowd
+        self.resolver = resolver          # exact re-solves beside the lockstep (or None)
+        self._exact: dict = {}
         self.walkers = np.asarray(walkers, dtype=int)
         self.leg = np.asarray(leg_length, dtype=float)[self.walkers]
         self.atlas = atlas
@@ -106,12 +113,32 @@ class Reoptimiser:
 
     def controller(self, amplitude: float, frequency: float):
         key = (round(amplitude / GRID) * GRID, round(frequency / GRID) * GRID)
+        if key in self._exact:
+            return self._exact[key], key
         if key not in self._controllers:
             self._controllers[key] = self.atlas.controller(*key)
         return self._controllers[key], key
 
-    def decide(self, estimate: DeckEstimate) -> list[tuple[int, str, float, float]]:
-        """Each walker's choice for ``estimate``; returns the switches begun: (walker, to, a, f)."""
+    def _exact_answers(self, t: float) -> list[tuple[int, str, float, float]]:
+        """Walkers on a target whose exact gait is back move onto it."""
+        from .resolver import controller_from
+        out = []
+        for key, answer in self.resolver.collect(t):
+            ctl = controller_from(answer, f'exact a={key[0]:.4f} f={key[1]:.4f}')
+            self._exact[key] = ctl
+            on = np.flatnonzero(self.on_deck_gait & np.all(np.isclose(self.target, key), axis=1))
+            for k in on:
+                if not self.crowd.fallen[self.walkers[k]]:
+                    self.crowd.capture_gait(self.walkers[k], ctl)
+                    out.append((int(self.walkers[k]), 'exact', key[0], key[1]))
+        return out
+
+    def decide(self, estimate: DeckEstimate, t: float = 0.0) -> list[tuple[int, str, float, float]]:
+        """Each walker's choice for ``estimate``; returns the switches begun: (walker, to, a, f).
+
+        ``to`` is ``deck`` (the atlas's gait), ``exact`` (the exact optimum, once a
+        re-solve is back) or ``free``.
+        """
         a = estimate.amplitude / self.leg                        # leg lengths
         f = estimate.frequency * np.sqrt(self.leg / G)           # cycles per time unit
         live = ~self.crowd.fallen[self.walkers]
@@ -148,7 +175,11 @@ class Reoptimiser:
             self.crowd.capture_gait(i, ctl)
             self.on_deck_gait[k] = True
             self.target[k] = key
-            out.append((int(i), 'deck', key[0], key[1]))
+            out.append((int(i), 'exact' if key in self._exact else 'deck', key[0], key[1]))
+            if self.resolver is not None:
+                self.resolver.request(key, t)
+        if self.resolver is not None:
+            out += self._exact_answers(t)
         self.switches += len(out)
         return out
 

@@ -45,6 +45,7 @@ class ReferenceRun:
     strides: list = field(default_factory=list)   # (t, walker, statistics) per stride
     falls: list = field(default_factory=list)     # (t, walker, reason)
     switches: list = field(default_factory=list)  # (t, walker, to, amplitude, frequency)
+    resolves: list = field(default_factory=list)  # (t, host, key, status, seconds, detail)
 
 
 def run(s: Scenario, initial_displacement: float | None = None) -> ReferenceRun:
@@ -74,9 +75,12 @@ def run(s: Scenario, initial_displacement: float | None = None) -> ReferenceRun:
                 out.strides += [(deck.time, name, row) for name, row in reply.strides]
                 out.falls += [(deck.time, name, why) for name, why in reply.falls]
                 out.switches += [(deck.time, *sw) for sw in reply.switches]
+                out.resolves += [(deck.time, i, *r) for r in reply.resolves]
         if phases:
             out.order[master.step] = abs(np.mean(np.exp(1j * np.concatenate(phases))))
         master.complete_step()
+    for host in hosts:
+        host.model.close()
     return out
 
 

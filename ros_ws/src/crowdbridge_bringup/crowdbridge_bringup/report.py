@@ -46,6 +46,8 @@ class RunData:
     bodies: dict = field(default_factory=dict)
     #: re-optimising walkers' gait choices: walker -> [(t, to, amplitude, stride frequency)]
     switches: dict = field(default_factory=dict)
+    #: exact re-solves that ended: (t, host, status, seconds)
+    resolves: list = field(default_factory=list)
 
 
 def load_run(directory: str | Path) -> RunData:
@@ -60,6 +62,7 @@ def load_run(directory: str | Path) -> RunData:
     strides: list = []
     falls: dict = {}
     switches: dict = {}
+    resolves: list = []
     info = {}
     finished = False
     try:
@@ -93,6 +96,9 @@ def load_run(directory: str | Path) -> RunData:
                             switches.setdefault(s.name.rsplit('/', 1)[-1], []).append(
                                 (float(values['time']), values['to'],
                                  float(values['amplitude']), float(values['stride_frequency'])))
+                        elif s.message == topics.EVENT_RESOLVE:
+                            resolves.append((float(values['time']), s.name.rsplit('/', 1)[-1],
+                                             values['status'], float(values['seconds'])))
                         elif s.message == topics.EVENT_STARTED:
                             info = values
                         elif s.message == topics.EVENT_FINISHED:
@@ -117,7 +123,7 @@ def load_run(directory: str | Path) -> RunData:
         walkers=int(info.get('walkers', 0)),
         lost=lost, coupling_step=float(info.get('coupling_step_s', 'nan')),
         finished=finished, strides=strides, falls=falls, bodies=_bodies(directory),
-        switches=switches)
+        switches=switches, resolves=resolves)
 
 
 def _bodies(directory: Path) -> dict:
@@ -206,7 +212,7 @@ def _choice(switches) -> str | None:
     if not switches:
         return None
     _, to, a, f = switches[-1]
-    return f'deck a={a:.4f} f={f:.4f}' if to == 'deck' else to
+    return f'{to} a={a:.4f} f={f:.4f}' if to in ('deck', 'exact') else to
 
 
 def _biped_summary(run: RunData, steady_fraction: float) -> dict:
@@ -230,7 +236,18 @@ def _biped_summary(run: RunData, steady_fraction: float) -> dict:
             for m in sorted({str(r['gait_mode']) for r in walking if r['gait_mode']})},
         'gait_switches': sum(len(v) for v in run.switches.values()),
         'walkers_that_switched': len(run.switches),
+        'exact_resolves': _resolves(run.resolves),
     }
+
+
+def _resolves(resolves) -> dict:
+    """Counts of the exact re-solves by status, and the solve times of those solved (s)."""
+    out = {k: sum(1 for r in resolves if r[2] == k) for k in ('solved', 'failed', 'late',
+                                                              'skipped')}
+    times = [r[3] for r in resolves if r[2] == 'solved']
+    out['median_s'] = float(np.median(times)) if times else float('nan')
+    out['p95_s'] = float(np.percentile(times, 95)) if times else float('nan')
+    return out
 
 
 def plot(run: RunData, path: Path, title: str = '') -> Path:
