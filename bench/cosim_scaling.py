@@ -54,7 +54,7 @@ def rss_watch(stop, out):
 
 def cosim(n, per_process, duration, record):
     s = scenario.load(SCENARIOS / 'default.yaml').with_overrides(
-        pedestrians=n, per_process=per_process, duration=duration)
+        pedestrians=n, per_process=per_process, duration=duration, deck={'scene_rate': 0.0})
     rss = {}
     stop = threading.Event()
     watcher = threading.Thread(target=rss_watch, args=(stop, rss), daemon=True)

@@ -51,7 +51,7 @@ def over_ros(n, seconds, domain=71):
         out = Path(tmp) / 'rec'
         cmd = [str(BIN / 'crowdbridge'), 'run', '--model', 'biped', '--gait-mode', 'reoptimise',
                '--treadmill', f'{SWAY[0]},{SWAY[1]}', '--pedestrians', str(n), '--duration',
-               str(seconds), '--no-progress', '--record', str(out)]
+               str(seconds), '--no-progress', '--scene-rate', '0', '--record', str(out)]
         r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
         if r.returncode != 0:
             raise RuntimeError(f'crowdbridge run exited {r.returncode}: {r.stderr[-500:]}')

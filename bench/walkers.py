@@ -49,7 +49,8 @@ def over_ros(n, seconds, domain):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [str(BIN / 'crowdbridge'), 'run', '--model', 'biped', '--pedestrians', str(n),
-               '--duration', str(seconds), '--no-progress', '--record', str(Path(tmp) / 'rec')]
+               '--duration', str(seconds), '--no-progress', '--scene-rate', '0',
+               '--record', str(Path(tmp) / 'rec')]
         t0 = time.perf_counter()
         r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
         total = time.perf_counter() - t0

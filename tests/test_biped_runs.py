@@ -71,14 +71,29 @@ def test_a_biped_run_records_its_strides_and_reports_them(domain, tmp_path):
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         strides = [m for _, ch, _, m in reader.iter_decoded_messages(topics=['/crowd/strides'])]
     assert strides and all(len(m.points) == 9 for m in strides)
+    # the 3D scene: 20 frames a simulated second from the bridge and from each host
+    with open(out / 'walk_0.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        frames = [m for _, _, _, m in reader.iter_decoded_messages(topics=['/crowd/scene'])]
+    bodies = [m for f in frames for m in f.markers if m.ns.startswith('walkers/')]
+    assert {m.ns for m in bodies} == {'walkers/host_000', 'walkers/host_001'}
+    assert 2 * 30 * 20 - 4 <= len(bodies) <= 2 * 30 * 20 + 2
+    assert all(len(m.points) == 3 for m in bodies[2:])
+    decks = [m for f in frames for m in f.markers if m.ns == 'deck']
+    assert max(abs(m.pose.position.y) for m in decks) == pytest.approx(0.07, rel=0.01)
+    r = run_crowdbridge('report', out, '--scene', 12.5)
+    assert r.returncode == 0, r.stderr
+    assert (out / 'scene_12.5.png').stat().st_size > 20_000
 
 
 def test_walkers_that_fall_are_recorded_with_their_reason(domain, tmp_path):
     out = tmp_path / 'fall'
     r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--per-process', 2,
                         '--duration', 10, '--treadmill', '0.5,1.0', '--record', out,
-                        '--no-progress')
+                        '--no-progress', '--scene-rate', 0)
     assert r.returncode == 0, r.stderr          # a fall is not a node failure
+    r = run_crowdbridge('report', out, '--scene', 5)
+    assert r.returncode == 2 and 'no scene frame' in r.stderr, r.stderr    # none recorded
     summary = report.summarize(report.load_run(out))
     assert summary['walkers_fallen'] == 4 and summary['walkers_lost'] == 0
     assert set(summary['fall_reasons']) <= {'leg_pull', 'foot_placement', 'envelope'}

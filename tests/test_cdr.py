@@ -185,3 +185,46 @@ def test_a_stride_table_is_the_joint_trajectory_rclpy_reads():
         assert list(point.positions) == rows[:, j].tolist()
         assert not (list(point.velocities) or list(point.accelerations) or list(point.effort))
     assert deserialize_message(stride_message(0, 'h', []), JointTrajectory).joint_names == []
+
+
+def test_a_scene_marker_array_written_as_cdr_is_what_rclpy_reads():
+    from rclpy.serialization import deserialize_message
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    from crowdbridge_protocol import scene
+    from crowdbridge_protocol.codec import encode_marker_array
+    rng = np.random.default_rng(2)
+    body = rng.uniform(0, 5, (7, 3))
+    foot = rng.uniform(0, 5, (7, 3))
+    fallen = np.array([0, 0, 1, 0, 0, 0, 1], dtype=bool)
+    colour = scene.phase_colour(rng.uniform(0, 6.3, 7), fallen)
+    markers = scene.walker_markers('host_003', body, foot, colour, fallen)
+    markers += scene.deck_markers(0.012, np.linspace(0, 1, 5), np.linspace(0, 0.01, 5))
+    msg = deserialize_message(encode_marker_array(12_345_678_901, 'world', markers),
+                              MarkerArray)
+    assert [m.ns for m in msg.markers] == ['walkers/host_003', 'legs/host_003',
+                                           'feet/host_003', 'deck', 'deck_trace']
+    bodies, legs, feet, deck, trace = msg.markers
+    assert bodies.type == Marker.SPHERE_LIST and legs.type == Marker.LINE_LIST
+    assert deck.type == Marker.CUBE and trace.type == Marker.LINE_STRIP
+    assert bodies.header.frame_id == 'world'
+    assert (bodies.header.stamp.sec, bodies.header.stamp.nanosec) == (12, 345_678_901)
+    got = np.array([(p.x, p.y, p.z) for p in bodies.points])
+    expect = body.copy()
+    expect[fallen, 2] = 0.15                    # the fallen lie on the deck
+    np.testing.assert_array_equal(got, expect)
+    assert len(legs.points) == 2 * 5 and len(feet.points) == 5     # the fallen have none
+    np.testing.assert_allclose([(c.r, c.g, c.b, c.a) for c in bodies.colors], colour,
+                               rtol=1e-6)
+    assert deck.pose.position.y == 0.012 and deck.scale.x == scene.DECK_LENGTH
+    assert len(trace.points) == 5 and trace.points[-1].x == -0.5
+
+
+def test_the_walkers_wrap_round_the_span_with_their_feet():
+    from crowdbridge_protocol import scene
+    body, foot = scene.place(np.array([0, 3]), np.array([scene.DECK_LENGTH + 1.0, 2.0]),
+                             np.zeros(2), np.ones(2), np.array([scene.DECK_LENGTH + 0.6, 1.7]),
+                             np.zeros(2))
+    assert 0 <= body[0, 0] < scene.DECK_LENGTH and body[0, 0] - foot[0, 0] == pytest.approx(0.4)
+    assert body[1, 0] == pytest.approx(3 * scene.SPACING + 2.0)
+    assert scene.walker_number('/crowd/ped_0042') == 42

@@ -69,3 +69,24 @@ def test_the_named_fields_table_is_the_codecs():
                 cls = protocol.message_class('sensor_msgs/msg/JointState' if path == field
                                              else 'geometry_msgs/msg/WrenchStamped')
                 assert field_exists(cls, path)
+
+
+def test_the_foxglove_layout_shows_topics_and_fields_that_exist():
+    import json
+    layout = json.loads((DOCS.parent / 'docs' / 'foxglove_layout.json').read_text())
+    names = {t.name: t for t in protocol.TOPICS}
+    panels = layout['configById']
+    scene = next(p for k, p in panels.items() if k.startswith('3D!'))
+    assert set(scene['topics']) == {protocol.SCENE.name}
+    paths = [p['value'] for k, panel in panels.items() if k.startswith('Plot!')
+             for p in panel['paths']]
+    assert paths
+    for path in paths:
+        topic, _, field = path.partition('.')
+        assert topic in names, path
+        assert field_exists(protocol.message_class(names[topic].type),
+                            field.replace('[:]', '[]')), path
+    raw = [p['topicPath'] for k, p in panels.items() if k.startswith('RawMessages!')]
+    assert raw == [protocol.EVENTS.name]
+    used = json.dumps(layout['layout'])
+    assert all(k in used for k in panels)           # every panel is placed

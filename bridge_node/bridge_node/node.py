@@ -28,12 +28,14 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
 from crowdbridge_protocol import qos, topics
 from crowdbridge_protocol.codec import DeckWriter, ForceBatchReader, read_foot_force
 from crowdbridge_protocol.deck_motion import DeckSample
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
+from crowdbridge_protocol.scene import DeckScene
 from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner, leave_after_readers
 
 from .deck import DeckParameters
@@ -84,6 +86,10 @@ class BridgeNode(Node):
                                                qos.profile(topics.CLOCK))
         self.events_pub = self.create_publisher(DiagnosticArray, topics.EVENTS.name,
                                                 qos.profile(topics.EVENTS))
+        # the 3D scene: the deck and the trace of its displacement (bridge_node.scene)
+        self.scene_pub = self.create_publisher(MarkerArray, topics.SCENE.name,
+                                               qos.profile(topics.SCENE))
+        self.scene = DeckScene(p['scene_rate'], h_ns)
         # taken serialised: the reader decodes a host's names only when they change
         self.batch_reader = ForceBatchReader()
         self.batch_sub = self.create_subscription(
@@ -147,6 +153,9 @@ class BridgeNode(Node):
         self.deck_pub.publish(self._deck_writer.encode(
             deck.t_ns, deck.position, deck.velocity, deck.acceleration))
         self.step_wall_start = time.monotonic()
+        frame = self.scene.step(deck.t_ns, deck.position)
+        if frame is not None:
+            self.scene_pub.publish(frame)
         topics.ns_to_stamp(deck.t_ns, self._clock_msg.clock)
         self.clock_pub.publish(self._clock_msg)
         t = deck.t_ns * 1e-9
@@ -266,7 +275,7 @@ def main(argv=None):
     executor = None          # its wait set holds the subscriptions about to be destroyed
     if rc == EXIT_OK:
         leave_after_readers(node, [node.batch_sub, node.single_sub],
-                            [node.deck_pub, node.events_pub])
+                            [node.deck_pub, node.events_pub, node.scene_pub])
     node.destroy_node()
     rclpy.try_shutdown()
     return rc

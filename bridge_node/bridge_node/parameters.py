@@ -33,6 +33,9 @@ BRIDGE_PARAMETERS = table(
     P('motion_amplitude', 'm', 0.0, 0.0, True, 'amplitude of the prescribed sine motion'),
     P('motion_frequency', 'Hz', 1.0, 0.0, False, 'frequency of the prescribed sine motion'),
     P('motion_phase', 'rad', 0.0, description='phase of the prescribed sine motion at t = 0'),
+    P('scene_rate', 'Hz', 20.0, 0.0, True,
+      'simulated rate of the 3D scene on /crowd/scene (the deck here, the walkers from '
+      'their hosts); 0: off'),
     P('loss_timeout', 's', 10.0, 0.0, False,
       'wall-clock time a walker may stay silent before it is declared lost'),
     P('discovery_timeout', 's', 120.0, 0.0, False,

@@ -113,6 +113,19 @@ class _Template:
         self.buf.extend(bytes(8 * n))
         return offset
 
+    def i32(self, value: int) -> None:
+        self._at(4)
+        self.buf.extend(struct.pack('<i', value))
+
+    def raw(self, values: np.ndarray, size: int) -> None:
+        """Fixed fields (no length): ``values`` as they are, aligned to ``size``."""
+        if values.size:
+            self._at(size)
+            self.buf.extend(values.tobytes())
+
+    def boolean(self, value: bool) -> None:
+        self.buf.append(1 if value else 0)
+
 
 #: ``JointState`` array of each named quantity of a foot-force batch
 BATCH_FIELDS = {'continuous': 'effort', 'impulsive': 'velocity', 'phase': 'position'}
@@ -308,6 +321,68 @@ def encode_table(stamp_ns: int, frame_id: str, names, table) -> bytes:
             t.float64s(0)
         t.u32(0)                                 # time_from_start.sec
         t.u32(0)                                 # time_from_start.nanosec
+    return bytes(t.buf)
+
+
+#: marker types the scene uses (visualization_msgs/Marker)
+MARKER_CUBE, MARKER_LINE_STRIP, MARKER_LINE_LIST, MARKER_SPHERE_LIST = 1, 4, 5, 7
+
+
+@dataclass
+class MarkerSpec:
+    """One ``visualization_msgs/Marker`` (action ADD) of the scene, numbers as numpy arrays."""
+
+    ns: str
+    id: int
+    type: int
+    position: tuple = (0.0, 0.0, 0.0)
+    scale: tuple = (1.0, 1.0, 1.0)
+    color: tuple = (1.0, 1.0, 1.0, 1.0)
+    points: np.ndarray | None = None       # (n, 3) m
+    colors: np.ndarray | None = None       # (n, 4) RGBA 0..1, one per point
+
+
+def encode_marker_array(stamp_ns: int, frame_id: str, markers) -> bytes:
+    """A ``visualization_msgs/MarkerArray`` of ``markers`` (:class:`MarkerSpec`) as CDR.
+
+    rclpy builds a message of 1000 points in ~10 ms (a Point object each);
+    this writes the arrays' bytes, ~0.1 ms.  Tested against rclpy's decoder.
+    """
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    t = _Template()
+    t.u32(len(markers))
+    for m in markers:
+        t._at(4)
+        t.buf.extend(_STAMP.pack(sec, nanosec))
+        t.string(frame_id)
+        t.string(m.ns)
+        t.i32(m.id)
+        t.i32(m.type)
+        t.i32(0)                                              # ADD
+        t.raw(np.array([*m.position, 0.0, 0.0, 0.0, 1.0], dtype='<f8'), 8)   # pose
+        t.raw(np.asarray(m.scale, dtype='<f8'), 8)
+        t.raw(np.asarray(m.color, dtype='<f4'), 4)
+        t.i32(0)                                              # lifetime: forever
+        t.u32(0)
+        t.boolean(False)                                      # frame_locked
+        points = np.zeros((0, 3)) if m.points is None else m.points
+        t.u32(len(points))
+        t.raw(np.ascontiguousarray(points, dtype='<f8'), 8)
+        colors = np.zeros((0, 4)) if m.colors is None else m.colors
+        t.u32(len(colors))
+        t.raw(np.ascontiguousarray(colors, dtype='<f4'), 4)
+        t.string('')                                          # texture_resource
+        t._at(4)
+        t.buf.extend(_STAMP.pack(0, 0))                       # texture: header, format, data
+        t.string('')
+        t.string('')
+        t.u32(0)
+        t.u32(0)                                              # uv_coordinates
+        t.string('')                                          # text
+        t.string('')                                          # mesh_resource
+        t.string('')                                          # mesh_file: filename, data
+        t.u32(0)
+        t.boolean(False)                                      # mesh_use_embedded_materials
     return bytes(t.buf)
 
 

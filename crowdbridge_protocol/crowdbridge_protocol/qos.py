@@ -8,7 +8,7 @@ from pathlib import Path
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .topics import STREAM_DEPTH, Topic
+from .topics import SCENE_DEPTH, STREAM_DEPTH, Topic
 
 # TRANSIENT_LOCAL: DDS matches a writer and a reader from each side
 # separately, and a VOLATILE reader drops what a writer sent before the
@@ -24,7 +24,14 @@ CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1,
     reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
 
-PROFILES = {'stream': STREAM_QOS, 'clock': CLOCK_QOS}
+# The 3D scene: ~160 bytes a walker a frame, for looking at, not for analysis: a
+# short reliable history, so that a slow reader (the live server) makes the
+# writer overwrite, never wait, and no 5000-deep history of 100 kB frames is kept.
+SCENE_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=SCENE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+PROFILES = {'stream': STREAM_QOS, 'clock': CLOCK_QOS, 'scene': SCENE_QOS}
 
 
 def profile(topic: Topic) -> QoSProfile:

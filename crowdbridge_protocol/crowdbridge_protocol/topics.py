@@ -26,6 +26,7 @@ RECORDER_NODE_NAME = 'crowd_recorder'
 # same instant into one reader lose samples with a short history, even
 # RELIABLE (docs/ros2_notes.md, "Queue depth").
 STREAM_DEPTH = 5000
+SCENE_DEPTH = 20        # frames of the 3D scene a writer keeps for a slow reader
 
 
 @dataclass(frozen=True)
@@ -57,7 +58,11 @@ STRIDES = Topic('/crowd/strides', 'trajectory_msgs/msg/JointTrajectory', 'stream
                 'pedestrian hosts of biped walkers (one message per host per step in which '
                 'a walker completed a stride)', 'crowd_recorder', recorded=True)
 
-TOPICS = (CLOCK, DECK, FOOT_FORCES, FOOT_FORCE, EVENTS, STRIDES)
+SCENE = Topic('/crowd/scene', 'visualization_msgs/msg/MarkerArray', 'scene',
+              '/bridge (the deck and its trace), pedestrian hosts of biped walkers (their '
+              'walkers), at scene_rate (simulated)', 'crowd_recorder, Foxglove', recorded=True)
+
+TOPICS = (CLOCK, DECK, FOOT_FORCES, FOOT_FORCE, EVENTS, STRIDES, SCENE)
 
 #: the statistics of a completed stride on /crowd/strides, one trajectory point each,
 #: in this order (non-dimensional: the walker's mass, leg length and sqrt(l/g))

@@ -61,6 +61,12 @@ class CrowdHost:
         self._index = slice(None)
         self._names: list[str] = []
 
+    def active_mask(self) -> np.ndarray:
+        """Who was on the deck at the last step (all False before the first)."""
+        if self._active is None:
+            return np.zeros(len(self.names), dtype=bool)
+        return self._active
+
     def step(self, deck: DeckSample) -> HostReply | None:
         """Advance every walker on the deck over ``[t_k, t_k + h)``.
 

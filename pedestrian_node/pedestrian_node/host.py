@@ -29,9 +29,15 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
 
-from crowdbridge_protocol import qos, topics
-from crowdbridge_protocol.codec import ForceBatchWriter, encode_table, read_deck
+from crowdbridge_protocol import qos, scene, topics
+from crowdbridge_protocol.codec import (
+    ForceBatchWriter,
+    encode_marker_array,
+    encode_table,
+    read_deck,
+)
 from crowdbridge_protocol.deck_motion import DeckSample, amplitude_and_phase
 from crowdbridge_protocol.node_parameters import declare
 from crowdbridge_protocol.parameters import ParameterError
@@ -91,6 +97,12 @@ class HostNode(Node):
         self.strides_pub = self.create_publisher(JointTrajectory, topics.STRIDES.name,
                                                  qos.profile(topics.STRIDES))
         self.deck_natural_frequency = p['deck_natural_frequency']
+        # the 3D scene: this host's walkers, every scene_rate (simulated)
+        self.scene_pub = self.create_publisher(MarkerArray, topics.SCENE.name,
+                                               qos.profile(topics.SCENE))
+        self.scene_every_ns = scene.scene_interval_ns(p['scene_rate'])
+        self.next_scene_ns = 0
+        self.walker_numbers = np.array([scene.walker_number(n) for n in names])
         self.finished = False
         self._reply = ForceBatchWriter(self.get_name())   # name bytes kept between steps
 
@@ -144,6 +156,9 @@ class HostNode(Node):
                                                  self.deck_natural_frequency))
         if reply.switches:
             self.events_pub.publish(switch_message(reply.t_ns, reply.switches))
+        if self.scene_every_ns and reply.t_ns >= self.next_scene_ns:
+            self.next_scene_ns = reply.t_ns + self.scene_every_ns
+            self._publish_scene(reply.t_ns)
         if reply.resolves:
             for key, status, _seconds, detail in reply.resolves:
                 if status == 'failed':
@@ -152,6 +167,19 @@ class HostNode(Node):
                                            'walkers stay on the atlas\'s gait')
             self.events_pub.publish(resolve_message(reply.t_ns, self.get_name(),
                                                     reply.resolves))
+
+    def _publish_scene(self, t_ns: int) -> None:
+        geometry = self.crowd.model.scene()
+        if geometry is None:
+            return
+        on = geometry['started'] & self.crowd.active_mask()
+        body, foot = scene.place(self.walker_numbers[on], geometry['body_x'][on],
+                                 geometry['body_lateral'][on], geometry['body_height'][on],
+                                 geometry['foot_x'][on], geometry['foot_lateral'][on])
+        colour = scene.phase_colour(geometry['phase'][on], geometry['fallen'][on])
+        self.scene_pub.publish(encode_marker_array(
+            t_ns, 'world', scene.walker_markers(self.get_name(), body, foot, colour,
+                                                geometry['fallen'][on])))
 
     def _on_events(self, msg: DiagnosticArray):
         if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED for s in msg.status):
@@ -241,7 +269,8 @@ def main(argv=None):
             executor.spin_once(timeout_sec=0.1)
         executor = None      # its wait set holds the subscriptions about to be destroyed
         leave_after_readers(host, [host.deck_sub, host.events_sub],
-                            [host.force_pub, host.strides_pub, host.events_pub])
+                            [host.force_pub, host.strides_pub, host.events_pub,
+                             host.scene_pub])
     host.crowd.model.close()
     for w in host.walker_nodes:
         w.destroy_node()

@@ -21,4 +21,7 @@ HOST_PARAMETERS = table(
       kind=int, scenario=False),
     P('discovery_timeout', 's', 120.0, 0.0, False,
       'wall-clock time to wait for them', scenario=False),
+    P('scene_rate', 'Hz', 20.0, 0.0, True,
+      'simulated rate of its walkers on /crowd/scene (0: off; from /bridge scene_rate)',
+      scenario=False),
 )

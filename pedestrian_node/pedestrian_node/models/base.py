@@ -99,5 +99,9 @@ class CrowdModel(ABC):
     def step(self, deck: DeckSample, h: float, active: np.ndarray) -> CrowdReply:
         """Advance the active walkers over ``[t, t + h)`` against ``deck``."""
 
+    def scene(self) -> dict | None:
+        """Bodies and feet for the 3D scene (:meth:`.biped.BipedCrowd.scene`); None: none."""
+        return None
+
     def close(self) -> None:  # noqa: B027 (a hook most models need not override)
         """Release what the model holds beside the walkers (worker processes); a no-op here."""

@@ -238,6 +238,16 @@ class BipedCrowd(CrowdModel):
         self.next_decision = t + DECIDE_EVERY_S
         return self.reoptimiser.decide(self.estimator.estimate(), t)
 
+    def scene(self) -> dict:
+        """Every walker's body and stance foot (SI, from its start), gait phase and state."""
+        from ..gait.biped import ZP, X, Y, Z
+        c, leg = self.crowd, self.leg
+        phase = self.last.phase if self.last is not None else np.zeros(self.count)
+        return {'body_x': c.s[X] * leg, 'body_lateral': c.s[Z] * leg,
+                'body_height': c.s[Y] * leg, 'foot_x': c.foot[0] * leg,
+                'foot_lateral': (c.foot[1] + c.s[ZP]) * leg, 'phase': phase,
+                'fallen': c.fallen.copy(), 'started': c.started.copy()}
+
     def resolve_events(self):
         """Exact re-solves since the last call: (key, status, seconds, detail)."""
         r = self.reoptimiser.resolver if self.reoptimiser is not None else None

@@ -86,6 +86,9 @@ def _add_run_options(p, sweep=False):
                         'feels (the gait atlas)')
     p.add_argument('--damping-scale', type=_float, help='multiplies the deck\'s damping')
     p.add_argument('--stiffness-scale', type=_float, help='multiplies the deck\'s stiffness')
+    p.add_argument('--scene-rate', type=_float, metavar='HZ',
+                   help='simulated rate of the 3D scene on /crowd/scene (default 20; 0: off, '
+                        'as for benchmarks)')
     p.add_argument('--treadmill', type=_treadmill, metavar='A_M,F_HZ',
                    help='the deck follows A sin(2 pi F t) exactly (amplitude m, frequency '
                         'Hz), a shaking treadmill; 0,1 holds it still')
@@ -116,6 +119,9 @@ def build_parser():
 
     rep = sub.add_parser('report', help='summarise and plot a recording')
     rep.add_argument('directory', type=Path)
+    rep.add_argument('--scene', type=_float, metavar='T',
+                     help='also draw the recorded 3D scene at simulated time T s '
+                          '(scene_T.png)')
     rep.add_argument('--out', type=Path, help='where to write report.png and summary.json '
                                               '(default: the recording directory)')
     rep.add_argument('--json', action='store_true', help='print the summary as one JSON object')
@@ -140,6 +146,8 @@ def load_scenario(args, pedestrians=None):
     base = scenario_mod.load(args.scenario or default)
     deck = {k: v for k, v in (('damping_scale', args.damping_scale),
                               ('stiffness_scale', args.stiffness_scale)) if v is not None}
+    if getattr(args, 'scene_rate', None) is not None:
+        deck['scene_rate'] = args.scene_rate
     if args.treadmill is not None:
         deck.update(motion='sine', motion_amplitude=args.treadmill[0],
                     motion_frequency=args.treadmill[1])
@@ -196,6 +204,10 @@ def cmd_report(args) -> int:
     if run.strides or run.falls:
         write_csv(walker_table(run), out / 'walkers.csv')
     png = plot(run, out / 'report.png', title=f'{args.directory.name}: {run.walkers} walkers')
+    if args.scene is not None:
+        from .scene_view import render
+        scene_png = render(args.directory, args.scene, out / f'scene_{args.scene:g}.png')
+        print(f'{"scene":>26}: {scene_png}')
     if args.json:
         print(json.dumps(summary))
     else:

@@ -65,10 +65,13 @@ def rosbags_qos(profile) -> Qos:
         avoid_ros_namespace_conventions=False)
 
 
-def header_stamp_ns(cdr: bytes) -> int:
-    """``header.stamp`` of a serialised message that starts with std_msgs/Header."""
+def header_stamp_ns(cdr: bytes, offset: int = 4) -> int:
+    """``header.stamp`` of a serialised message that starts with std_msgs/Header.
+
+    ``offset`` 8 for a MarkerArray: its first marker's header, after the count.
+    """
     little = cdr[1] & 1
-    sec, nanosec = struct.unpack_from('<iI' if little else '>iI', cdr, 4)
+    sec, nanosec = struct.unpack_from('<iI' if little else '>iI', cdr, offset)
     return sec * 1_000_000_000 + nanosec
 
 
@@ -149,7 +152,12 @@ class BagWriter:
         self.count = 0
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int | None = None) -> None:
-        stamp = header_stamp_ns(cdr) if log_time_ns is None else log_time_ns
+        if log_time_ns is not None:
+            stamp = log_time_ns
+        elif topic == topics.SCENE.name:      # a MarkerArray: its first marker's stamp
+            stamp = header_stamp_ns(cdr, 8) if len(cdr) >= 16 else 0
+        else:
+            stamp = header_stamp_ns(cdr)
         self.writer.write(self.connections[topic], stamp, cdr)
         self.count += 1
 
@@ -175,7 +183,8 @@ class CrowdRecorder(Node):
         # strides and events, every foreign walker's foot force.
         self.expected_writers = {topics.DECK.name: 1, topics.FOOT_FORCES.name: hosts,
                                  topics.FOOT_FORCE.name: foreign,
-                                 topics.STRIDES.name: hosts, topics.EVENTS.name: 1 + hosts}
+                                 topics.STRIDES.name: hosts, topics.EVENTS.name: 1 + hosts,
+                                 topics.SCENE.name: 1 + hosts}
         self.subs = []
         for topic in topics.TOPICS:
             if topic.name in bag.connections and topic.name != topics.EVENTS.name:

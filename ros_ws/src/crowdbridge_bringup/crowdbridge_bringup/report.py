@@ -67,7 +67,10 @@ def load_run(directory: str | Path) -> RunData:
     finished = False
     try:
         with AnyReader([directory]) as reader:
-            for conn, _, raw in reader.messages():
+            wanted = {topics.DECK.name, topics.FOOT_FORCES.name, topics.STRIDES.name,
+                      topics.EVENTS.name}        # not the 3D scene: the bulk of a recording
+            conns = [c for c in reader.connections if c.topic in wanted]
+            for conn, _, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
                 if conn.topic == topics.DECK.name:
                     p = msg.points[0]

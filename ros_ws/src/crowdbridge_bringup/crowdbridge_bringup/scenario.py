@@ -499,6 +499,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
             'deck_natural_frequency': deck.natural_frequency,
             'deck_sway_frequency': deck_sway_frequency(s),
             'expected_force_subscribers': 2 if recording else 1,
+            'scene_rate': float(s.deck.get('scene_rate', 20.0)),
         }}
     for w in walkers:
         values = {k: v for k, v in w.items() if k != 'name'}
