@@ -23,5 +23,6 @@ setup(
     entry_points={'console_scripts': [
         'crowdbridge = crowdbridge_bringup.cli:main',
         'crowd_recorder = crowdbridge_bringup.recorder:main',
+        'crowd_live = crowdbridge_bringup.live:main',
     ]},
 )

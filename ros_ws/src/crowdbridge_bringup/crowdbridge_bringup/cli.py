@@ -60,6 +60,16 @@ def _treadmill(text):
     return amplitude, frequency
 
 
+def _port(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a port number: {text!r}') from None
+    if not 1 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f'a port is 1..65535, got {value}')
+    return value
+
+
 def _names(text):
     names = [n.strip() for n in text.split(',') if n.strip()]
     if not names:
@@ -86,6 +96,10 @@ def _add_run_options(p, sweep=False):
                         'feels (the gait atlas)')
     p.add_argument('--damping-scale', type=_float, help='multiplies the deck\'s damping')
     p.add_argument('--stiffness-scale', type=_float, help='multiplies the deck\'s stiffness')
+    if not sweep:
+        p.add_argument('--live', type=_port, nargs='?', const=8765, metavar='PORT',
+                       help='serve the run to the Foxglove app while it runs (WebSocket on '
+                            'localhost, default port 8765)')
     p.add_argument('--scene-rate', type=_float, metavar='HZ',
                    help='simulated rate of the 3D scene on /crowd/scene (default 20; 0: off, '
                         'as for benchmarks)')
@@ -174,7 +188,8 @@ def cmd_run(args) -> int:
         s = load_scenario(args, pedestrians=args.pedestrians)
     record = args.record or Path('runs') / f'run_{_stamp()}'
     result = Run(s, record, domain_id=_domain_id(args), discovery_range=args.discovery_range,
-                 bridge_only=args.bridge_only, progress=not args.no_progress).execute()
+                 bridge_only=args.bridge_only, progress=not args.no_progress,
+                 live_port=args.live).execute()
     for m in result.messages:
         print(f'crowdbridge: {m}', file=sys.stderr)
     if result.exit_code == EXIT_BAD_INPUT:

@@ -1,6 +1,7 @@
 """Start, watch and stop the processes of one co-simulation run.
 
     crowdbridge run ──► crowd_recorder   (1 process, MCAP writer)
+                    ├─► crowd_live       (with --live: the run served to Foxglove)
                     ├─► pedestrian_node  (ceil(N/K) host processes)
                     └─► bridge_node      (1 process, lockstep master)
 
@@ -63,7 +64,7 @@ def ros_environment(domain_id: int | None, discovery_range: str = 'localhost') -
 
 #: the package of each node's entry script
 ENTRY_PACKAGES = {'bridge_node': 'bridge_node', 'pedestrian_node': 'pedestrian_node',
-                  'crowd_recorder': 'crowdbridge_bringup'}
+                  'crowd_recorder': 'crowdbridge_bringup', 'crowd_live': 'crowdbridge_bringup'}
 
 
 class LaunchError(RuntimeError):
@@ -100,8 +101,9 @@ class Run:
 
     def __init__(self, scenario: Scenario, record_dir: Path | None, domain_id=None,
                  discovery_range='localhost', bridge_only=False, progress=True,
-                 bridge_args=(), log=None):
+                 bridge_args=(), log=None, live_port: int | None = None):
         self.scenario = scenario
+        self.live_port = live_port       # serve the run to Foxglove on this port (crowd_live)
         self.record_dir = Path(record_dir) if record_dir is not None else None
         self.env = ros_environment(domain_id, discovery_range)
         self.bridge_only = bridge_only
@@ -154,6 +156,11 @@ class Run:
             ros = ['--ros-args', '--params-file', str(params_file)]
             if self.record_dir is not None:
                 self._spawn('crowd_recorder', executables['crowd_recorder'] + ros)
+            if self.live_port is not None:
+                self._spawn('crowd_live', executables['crowd_live'] + ros
+                            + ['-p', f'port:={self.live_port}'])
+                self.log(f'crowdbridge: serving the run live on ws://localhost:{self.live_port} '
+                         '(Foxglove app: Open connection > Foxglove WebSocket)')
             hosts = [k for k in params if k.startswith('/crowd/host_')]
             for key in hosts:
                 name = key.rsplit('/', 1)[-1]
