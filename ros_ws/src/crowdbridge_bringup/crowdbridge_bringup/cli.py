@@ -97,6 +97,10 @@ def _add_run_options(p, sweep=False):
     p.add_argument('--damping-scale', type=_float, help='multiplies the deck\'s damping')
     p.add_argument('--stiffness-scale', type=_float, help='multiplies the deck\'s stiffness')
     if not sweep:
+        p.add_argument('--remote-hosts', type=_positive_int, default=0, metavar='K',
+                       help='run the last K host processes on other machines: crowdbridge '
+                            'prints the command for each and waits for them (needs '
+                            '--discovery-range subnet)')
         p.add_argument('--live', type=_port, nargs='?', const=8765, metavar='PORT',
                        help='serve the run to the Foxglove app while it runs (WebSocket on '
                             'localhost, default port 8765)')
@@ -187,9 +191,20 @@ def cmd_run(args) -> int:
     else:
         s = load_scenario(args, pedestrians=args.pedestrians)
     record = args.record or Path('runs') / f'run_{_stamp()}'
+    if args.remote_hosts:
+        if args.remote_hosts < 0:
+            raise scenario_mod.ScenarioError(f'--remote-hosts must be >= 0, got '
+                                             f'{args.remote_hosts}')
+        if args.discovery_range != 'subnet':
+            raise scenario_mod.ScenarioError('--remote-hosts needs --discovery-range subnet '
+                                             '(localhost discovery stays on this machine)')
+        if args.remote_hosts > s.hosts:
+            raise scenario_mod.ScenarioError(
+                f'--remote-hosts {args.remote_hosts}, but the run has {s.hosts} host '
+                f'process(es) ({s.pedestrians} walkers, {s.per_process} per process)')
     result = Run(s, record, domain_id=_domain_id(args), discovery_range=args.discovery_range,
                  bridge_only=args.bridge_only, progress=not args.no_progress,
-                 live_port=args.live).execute()
+                 live_port=args.live, remote_hosts=args.remote_hosts).execute()
     for m in result.messages:
         print(f'crowdbridge: {m}', file=sys.stderr)
     if result.exit_code == EXIT_BAD_INPUT:

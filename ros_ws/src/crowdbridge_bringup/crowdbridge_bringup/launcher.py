@@ -101,8 +101,11 @@ class Run:
 
     def __init__(self, scenario: Scenario, record_dir: Path | None, domain_id=None,
                  discovery_range='localhost', bridge_only=False, progress=True,
-                 bridge_args=(), log=None, live_port: int | None = None):
+                 bridge_args=(), log=None, live_port: int | None = None,
+                 remote_hosts: int = 0):
         self.scenario = scenario
+        self.remote_hosts = remote_hosts  # the last K hosts run elsewhere: print their command
+        self.discovery_range = discovery_range
         self.live_port = live_port       # serve the run to Foxglove on this port (crowd_live)
         self.record_dir = Path(record_dir) if record_dir is not None else None
         self.env = ros_environment(domain_id, discovery_range)
@@ -162,7 +165,10 @@ class Run:
                 self.log(f'crowdbridge: serving the run live on ws://localhost:{self.live_port} '
                          '(Foxglove app: Open connection > Foxglove WebSocket)')
             hosts = [k for k in params if k.startswith('/crowd/host_')]
-            for key in hosts:
+            remote = hosts[len(hosts) - self.remote_hosts:] if self.remote_hosts else []
+            if remote:
+                self._announce_remote(remote, params_file, executables)
+            for key in hosts[:len(hosts) - len(remote)]:
                 name = key.rsplit('/', 1)[-1]
                 self._spawn(name, executables['pedestrian_node'] + ros
                             + ['-r', f'host:__node:={name}'])
@@ -193,6 +199,30 @@ class Run:
         shutil.rmtree(tmp, ignore_errors=True)
         return RunResult(code, self.record_dir if self.record_dir and self.record_dir.exists()
                          else None, self.summary, self.messages)
+
+    def _announce_remote(self, remote, params_file, executables) -> None:
+        """The resolved file in the run directory now, and each remote host's command.
+
+        The recorder creates the run directory (rosbag2 refuses an existing
+        one); once it is there the parameter file is written into it, so that
+        it can be copied to the other machines before the bridge starts.
+        """
+        path = params_file
+        if self.record_dir is not None:
+            deadline = time.monotonic() + 60.0
+            while not self.record_dir.exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            if self.record_dir.exists():
+                path = self.record_dir / 'scenario.yaml'
+                shutil.copy(params_file, path)
+        env = (f'ROS_DOMAIN_ID={self.env.get("ROS_DOMAIN_ID", "0")} '
+               f'ROS_AUTOMATIC_DISCOVERY_RANGE={self.discovery_range.upper()}')
+        self.log(f'crowdbridge: waiting for {len(remote)} remote host(s); on each machine, with '
+                 f'{path} copied there (same path, or change --params-file):')
+        for key in remote:
+            name = key.rsplit('/', 1)[-1]
+            self.log(f'    {env} pedestrian_node --ros-args --params-file {path.resolve()} '
+                     f'-r host:__node:={name}')
 
     def _follow_bridge(self, bridge, stop) -> bool:
         """Relay the bridge's progress until it exits; True if the user interrupted."""
