@@ -80,6 +80,17 @@ def test_a_biped_run_records_its_strides_and_reports_them(domain, tmp_path):
     assert 2 * 30 * 20 - 4 <= len(bodies) <= 2 * 30 * 20 + 2
     assert all(len(m.points) == 3 for m in bodies[2:])
     decks = [m for f in frames for m in f.markers if m.ns == 'deck']
+    # the order parameter with each frame: the report's, of the same step
+    with open(out / 'walk_0.mcap', 'rb') as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        order = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.position[0]
+                 for _, _, _, m in reader.iter_decoded_messages(topics=['/crowd/order'])}
+    assert 30 * 20 - 2 <= len(order) <= 30 * 20 + 1
+    run = report.load_run(out)
+    steps = {round(t * 100): r for t, r in zip(run.crowd_t, run.order, strict=True)}
+    for stamp, r in order.items():
+        assert 0.0 <= r <= 1.0
+        assert r == pytest.approx(steps[round(stamp / 1e7)], rel=1e-9, abs=1e-12)
     assert max(abs(m.pose.position.y) for m in decks) == pytest.approx(0.07, rel=0.01)
     r = run_crowdbridge('report', out, '--scene', 12.5)
     assert r.returncode == 0, r.stderr

@@ -20,6 +20,7 @@ import json
 import sys
 import time
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
@@ -90,6 +91,12 @@ class BridgeNode(Node):
         self.scene_pub = self.create_publisher(MarkerArray, topics.SCENE.name,
                                                qos.profile(topics.SCENE))
         self.scene = DeckScene(p['scene_rate'], h_ns)
+        # the walkers' order parameter R = |mean exp(i phase)| of each step, with the scene
+        self.order_pub = self.create_publisher(JointState, topics.ORDER.name,
+                                               qos.profile(topics.ORDER))
+        self._order_msg = JointState(name=['order_parameter'], position=[0.0])
+        self._phase_sum, self._phase_count, self._phase_count_total = 0j, 0, 0
+        self.order = (-1, float('nan'))        # (step time ns, R) of the last complete step
         # taken serialised: the reader decodes a host's names only when they change
         self.batch_reader = ForceBatchReader()
         self.batch_sub = self.create_subscription(
@@ -156,6 +163,10 @@ class BridgeNode(Node):
         frame = self.scene.step(deck.t_ns, deck.position)
         if frame is not None:
             self.scene_pub.publish(frame)
+            if self.order[0] >= 0 and self._phase_count_total:
+                topics.ns_to_stamp(self.order[0], self._order_msg.header.stamp)
+                self._order_msg.position = [self.order[1]]
+                self.order_pub.publish(self._order_msg)
         topics.ns_to_stamp(deck.t_ns, self._clock_msg.clock)
         self.clock_pub.publish(self._clock_msg)
         t = deck.t_ns * 1e-9
@@ -166,12 +177,19 @@ class BridgeNode(Node):
     def _advance(self):
         """The step is complete: advance the deck and send the next state."""
         self.master.stop_requested = self.stop_requested
+        if self._phase_count:
+            self.order = (self.master.t_ns, abs(self._phase_sum) / self._phase_count)
+            self._phase_count_total += self._phase_count
+        self._phase_sum, self._phase_count = 0j, 0
         self.master.complete_step()
         if not self.master.done:
             self._send(*self.master.begin_step())
 
     def _on_batch(self, data: bytes):
         batch = self.batch_reader.read(data)
+        if len(batch.phase) and batch.stamp_ns == self.master.t_ns:
+            self._phase_sum += complex(np.exp(1j * batch.phase).sum())
+            self._phase_count += len(batch.phase)
         slots = self.master.roster.slots(batch.names, cache_key=batch.frame_id)
         if self.master.answer(slots, batch.stamp_ns, batch.continuous, batch.impulsive) \
                 and not self.done:
@@ -275,7 +293,7 @@ def main(argv=None):
     executor = None          # its wait set holds the subscriptions about to be destroyed
     if rc == EXIT_OK:
         leave_after_readers(node, [node.batch_sub, node.single_sub],
-                            [node.deck_pub, node.events_pub, node.scene_pub])
+                            [node.deck_pub, node.events_pub, node.scene_pub, node.order_pub])
     node.destroy_node()
     rclpy.try_shutdown()
     return rc

@@ -62,7 +62,11 @@ SCENE = Topic('/crowd/scene', 'visualization_msgs/msg/MarkerArray', 'scene',
               '/bridge (the deck and its trace), pedestrian hosts of biped walkers (their '
               'walkers), at scene_rate (simulated)', 'crowd_recorder, Foxglove', recorded=True)
 
-TOPICS = (CLOCK, DECK, FOOT_FORCES, FOOT_FORCE, EVENTS, STRIDES, SCENE)
+ORDER = Topic('/crowd/order', 'sensor_msgs/msg/JointState', 'stream',
+              '/bridge, with each scene frame (scene_rate)', 'crowd_recorder, crowd_live',
+              recorded=True)
+
+TOPICS = (CLOCK, DECK, FOOT_FORCES, FOOT_FORCE, EVENTS, STRIDES, SCENE, ORDER)
 
 #: the statistics of a completed stride on /crowd/strides, one trajectory point each,
 #: in this order (non-dimensional: the walker's mass, leg length and sqrt(l/g))

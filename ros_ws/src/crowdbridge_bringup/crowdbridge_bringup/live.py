@@ -3,8 +3,8 @@
     crowdbridge run --model biped --live            # then open ws://localhost:8765 in Foxglove
     crowd_live --ros-args -p port:=8765 [-p host:=0.0.0.0]
 
-One node subscribes (raw CDR bytes) to the deck, the events and the 3D
-scene and hands each message to the foxglove-sdk server as it comes, on a
+One node subscribes (raw CDR bytes) to the deck, the events, the 3D
+scene and the order parameter and hands each message to the foxglove-sdk server as it comes, on a
 channel of the same topic with its ROS 2 schema (``ros2msg``, the message
 definitions rosbags generates), its log time the message's simulated stamp.
 It never slows the lockstep: it is one more reader of topics whose writers
@@ -29,7 +29,7 @@ from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner
 
 from .recorder import header_stamp_ns
 
-SERVED = (topics.DECK, topics.EVENTS, topics.SCENE)
+SERVED = (topics.DECK, topics.EVENTS, topics.SCENE, topics.ORDER)
 DEFAULT_PORT = 8765
 BACKLOG = 256          # messages a slow client may fall behind before the server drops
 

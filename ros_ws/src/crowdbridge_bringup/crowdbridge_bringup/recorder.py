@@ -184,7 +184,7 @@ class CrowdRecorder(Node):
         self.expected_writers = {topics.DECK.name: 1, topics.FOOT_FORCES.name: hosts,
                                  topics.FOOT_FORCE.name: foreign,
                                  topics.STRIDES.name: hosts, topics.EVENTS.name: 1 + hosts,
-                                 topics.SCENE.name: 1 + hosts}
+                                 topics.SCENE.name: 1 + hosts, topics.ORDER.name: 1}
         self.subs = []
         for topic in topics.TOPICS:
             if topic.name in bag.connections and topic.name != topics.EVENTS.name:
