@@ -137,3 +137,42 @@ def test_an_equilibrium_is_found_where_the_walkers_balance_the_deck(atlas):
 def test_an_equilibrium_needs_a_crowd():
     with pytest.raises(GaitError, match='> 0'):
         equilibrium.equilibrium(0, 1.0)
+
+
+@pytest.fixture(scope='module')
+def speeds_atlas():
+    from pedestrian_node.gait.atlas import SPEEDS_PATH
+    return Atlas.load(SPEEDS_PATH)
+
+
+@pytest.mark.parametrize('amplitude, frequency, scale', [(0.045, 0.31, 1.03), (0.12, 0.37, 0.93)])
+def test_the_speeds_atlas_between_its_grid_points_is_the_exact_optimum(speeds_atlas, amplitude,
+                                                                       frequency, scale):
+    looked_up = speeds_atlas.gait(amplitude, frequency, scale)
+    assert looked_up.speed == pytest.approx(scale * speeds_atlas.free_speed(frequency))
+    exact = refine(looked_up)
+    assert exact.solution.success and exact.solution.structure.fixed_speed
+    assert exact.solution.summary['speed'] == pytest.approx(looked_up.speed, rel=1e-9)
+    assert looked_up.numbers['cost_of_transport'] == pytest.approx(
+        exact.numbers['cost_of_transport'], rel=1e-3)
+
+
+def test_at_its_free_speed_the_speeds_atlas_is_the_free_atlas_on_still_ground(atlas,
+                                                                             speeds_atlas):
+    for f in (0.24, 0.3, 0.42):
+        # (the fixed-speed problem ends a hair away, <= 2e-5, from the free one's optimum)
+        assert speeds_atlas.number('cost_of_transport', 0.0, f, 1.0) == pytest.approx(
+            atlas.number('cost_of_transport', 0.0, f), rel=1e-4)
+        # a set speed costs more than the free one, either way
+        for s in (0.9, 1.1):
+            assert speeds_atlas.number('cost_of_transport', 0.0, f, s) > \
+                atlas.number('cost_of_transport', 0.0, f)
+
+
+def test_the_atlases_want_the_right_coordinates(atlas, speeds_atlas):
+    with pytest.raises(GaitError, match='give a speed scale'):
+        speeds_atlas.gait(0.05, 0.3)
+    with pytest.raises(GaitError, match='takes no speed'):
+        atlas.gait(0.05, 0.3, 1.0)
+    with pytest.raises(GaitError, match='outside the atlas'):
+        speeds_atlas.gait(0.05, 0.3, 1.4)

@@ -221,3 +221,21 @@ def test_no_resolve_without_budget_and_none_over_it():
 def test_a_negative_budget_is_refused():
     with pytest.raises(scenario.ScenarioError, match='resolve_budget must be >= 0'):
         scenario.sample_crowd(crowd(4, 1.0, walkers={'resolve_budget': -1.0}))
+
+
+def test_reoptimisers_with_a_speed_of_their_own_keep_it_on_their_deck_gait():
+    from pedestrian_node.gait.atlas import SPEEDS_PATH
+    speeds = Atlas.load(SPEEDS_PATH)
+    v = 1.05 * speeds.free_speed(0.30)                       # non-dimensional
+    run = reference.run(crowd(6, 60.0, walkers={'mass': 75.0, 'leg_length': LEG,
+                                                'speed': v * math.sqrt(G * LEG)},
+                              deck=sine(0.07, 0.30)))
+    assert run.falls == []
+    assert len({name for _, name, to, *_ in run.switches if to == 'deck'}) == 6
+    optimum = speeds.number('cost_of_transport', 0.07, 0.30, 1.05)
+    late = [row for t, _, row in run.strides if t > 30.0]
+    assert np.mean([r[3] for r in late]) == pytest.approx(optimum, rel=0.01)
+    walked = np.mean([r[1] / r[0] for r in late])            # stride length / stride time
+    assert walked == pytest.approx(v, rel=0.01)
+    free = Atlas.load().number('cost_of_transport', 0.07, 0.30)
+    assert optimum > free                                    # a set speed costs something

@@ -184,10 +184,6 @@ class BipedCrowd(CrowdModel):
     def _start_reoptimising(self, idx, walkers, keys):
         from ..gait.atlas import Atlas
         from ..walker.reoptimise import Reoptimiser
-        for _, _, speed in set(keys):
-            if speed:
-                raise GaitError('a re-optimising walker chooses its own speed; '
-                                'give it no speed')
         atlases = {str(walkers['atlas'][i]) if 'atlas' in walkers else '' for i in idx}
         if len(atlases) > 1:
             raise GaitError(f'the re-optimising walkers of one host share one atlas; got '
@@ -204,7 +200,14 @@ class BipedCrowd(CrowdModel):
         if budget > 0:
             from ..walker.resolver import Resolver
             resolver = Resolver(budget, path)
-        self.reoptimiser = Reoptimiser(self.crowd, idx, self.leg, atlas, resolver)
+        speed = np.zeros(self.count)
+        speed[idx] = [v for _, _, v in keys]
+        speeds_atlas = None
+        if (speed > 0).any():
+            from ..gait.atlas import SPEEDS_PATH
+            speeds_atlas = Atlas.load(SPEEDS_PATH)
+        self.reoptimiser = Reoptimiser(self.crowd, idx, self.leg, atlas, resolver,
+                                       speed=speed, speeds_atlas=speeds_atlas)
         self.estimator = None
         self.next_decision = 0.0
 

@@ -10,7 +10,8 @@ knows nothing of the crowd's size.  Every :data:`DECIDE_EVERY_S` it chooses
 
 - the shaken-treadmill optimum at that amplitude and frequency, from the gait
   atlas (:mod:`..gait.atlas`: speed and timing relative to the deck free, the
-  stride locked to the deck's period), reached by the phase adaptation of
+  stride locked to the deck's period; for a walker with a speed of its own,
+  the speeds atlas at that speed), reached by the phase adaptation of
   :meth:`.crowd.WalkerCrowd.capture_gait`; or
 - the gait it started with (its free gait, or the gait of the crowd in step
   it walks with), where that is cheaper;
@@ -94,8 +95,14 @@ class Reoptimiser:
     """The gait choice of a host's re-optimising walkers (indices ``walkers`` of the crowd)."""
 
     def __init__(self, crowd, walkers: np.ndarray, leg_length: np.ndarray, atlas: Atlas,
-                 resolver=None):
+                 resolver=None, speed: np.ndarray | None = None, speeds_atlas: Atlas | None = None):
         self.crowd = crowd
+        # walkers with a speed of their own (non-dim; 0: free) choose from the speeds atlas
+        self.speed = (np.zeros(len(walkers)) if speed is None
+                      else np.asarray(speed, dtype=float)[np.asarray(walkers, dtype=int)])
+        if (self.speed > 0).any() and (speeds_atlas is None or not speeds_atlas.has_speeds):
+            raise ValueError('walkers with a speed of their own need a speeds atlas')
+        self.speeds_atlas = speeds_atlas
         self.resolver = resolver          # exact re-solves beside the lockstep (or None)
         self._exact: dict = {}
         self.walkers = np.asarray(walkers, dtype=int)
@@ -107,16 +114,20 @@ class Reoptimiser:
         self.free_cost = np.array([c.gait.cost_of_transport for c in self.free])
         self.on_deck_gait = np.zeros(len(self.walkers), dtype=bool)
         self.target = np.full((len(self.walkers), 2), np.nan)   # (amplitude, frequency)
+        self.keys: list = [None] * len(self.walkers)            # the atlas key walked
         self._controllers: dict = {}
         self.switches = 0
         self.outside_atlas = 0
 
-    def controller(self, amplitude: float, frequency: float):
+    def controller(self, amplitude: float, frequency: float, speed_scale=None):
         key = (round(amplitude / GRID) * GRID, round(frequency / GRID) * GRID)
+        if speed_scale is not None:
+            key += (round(speed_scale / GRID) * GRID,)
         if key in self._exact:
             return self._exact[key], key
         if key not in self._controllers:
-            self._controllers[key] = self.atlas.controller(*key)
+            atlas = self.atlas if speed_scale is None else self.speeds_atlas
+            self._controllers[key] = atlas.controller(*key)
         return self._controllers[key], key
 
     def _exact_answers(self, t: float) -> list[tuple[int, str, float, float]]:
@@ -126,7 +137,7 @@ class Reoptimiser:
         for key, answer in self.resolver.collect(t):
             ctl = controller_from(answer, f'exact a={key[0]:.4f} f={key[1]:.4f}')
             self._exact[key] = ctl
-            on = np.flatnonzero(self.on_deck_gait & np.all(np.isclose(self.target, key), axis=1))
+            on = [k for k, mine in enumerate(self.keys) if self.on_deck_gait[k] and mine == key]
             for k in on:
                 if not self.crowd.fallen[self.walkers[k]]:
                     self.crowd.capture_gait(self.walkers[k], ctl)
@@ -143,15 +154,25 @@ class Reoptimiser:
         f = estimate.frequency * np.sqrt(self.leg / G)           # cycles per time unit
         live = ~self.crowd.fallen[self.walkers]
         moving = live & (a >= MIN_AMPLITUDE)
-        inside = np.array([self.atlas.covers(min(ai, self.atlas.amplitudes[-1]), fi)
-                           for ai, fi in zip(a, f, strict=True)]) if estimate.frequency else \
-            np.zeros(len(a), dtype=bool)
-        self.outside_atlas += int((moving & ~inside).sum())
+        fixed = self.speed > 0
+        scale = np.full(len(a), np.nan)
+        if fixed.any():
+            scale[fixed] = self.speed[fixed] / self.speeds_atlas.free_speed(f[fixed])
         a = np.minimum(a, self.atlas.amplitudes[-1])
+        inside = np.zeros(len(a), dtype=bool)
+        if estimate.frequency:
+            for k in range(len(a)):
+                inside[k] = (self.speeds_atlas.covers(a[k], f[k], scale[k]) if fixed[k]
+                             else self.atlas.covers(a[k], f[k]))
+        self.outside_atlas += int((moving & ~inside).sum())
         own = np.full(len(a), np.inf)
         ok = moving & inside
-        if ok.any():
-            own[ok] = self.atlas.number('cost_of_transport', a[ok], f[ok])
+        if (ok & ~fixed).any():
+            m = ok & ~fixed
+            own[m] = self.atlas.number('cost_of_transport', a[m], f[m])
+        if (ok & fixed).any():
+            m = ok & fixed
+            own[m] = self.speeds_atlas.number('cost_of_transport', a[m], f[m], scale[m])
         better = own < self.free_cost - HYSTERESIS
         worse = own > self.free_cost + HYSTERESIS
         out = []
@@ -162,6 +183,7 @@ class Reoptimiser:
                     self.crowd.release(i, self.free[k])
                     self.on_deck_gait[k] = False
                     self.target[k] = np.nan
+                    self.keys[k] = None
                     out.append((int(i), 'free', 0.0, 0.0))
                     continue
                 moved = (abs(a[k] - self.target[k, 0]) > max(RETARGET_AMPLITUDE,
@@ -171,10 +193,11 @@ class Reoptimiser:
                     continue
             elif not better[k]:
                 continue
-            ctl, key = self.controller(a[k], f[k])
+            ctl, key = self.controller(a[k], f[k], scale[k] if fixed[k] else None)
             self.crowd.capture_gait(i, ctl)
             self.on_deck_gait[k] = True
-            self.target[k] = key
+            self.target[k] = key[:2]
+            self.keys[k] = key
             out.append((int(i), 'exact' if key in self._exact else 'deck', key[0], key[1]))
             if self.resolver is not None:
                 self.resolver.request(key, t)

@@ -35,10 +35,13 @@ LATE_S = 10.0     # simulated seconds an answer may take
 
 def exact_gait(key, atlas_path: str = ''):
     """In the worker: the exact optimum at ``key = (amplitude, frequency)`` and its feedback."""
-    from ..gait.atlas import Atlas, refine
+    from ..gait.atlas import SPEEDS_PATH, Atlas, refine
     from . import cycle, design
     t0 = time.perf_counter()
-    atlas = Atlas.load(atlas_path) if atlas_path else Atlas.load()
+    if len(key) == 3:                  # (amplitude, frequency, speed scale): the speeds atlas
+        atlas = Atlas.load(SPEEDS_PATH)
+    else:
+        atlas = Atlas.load(atlas_path) if atlas_path else Atlas.load()
     exact = refine(atlas.gait(*key))
     nominal = cycle.from_solution(exact.solution, f'exact a={key[0]:.4f} f={key[1]:.4f}')
     ctl = design.design(nominal)

@@ -32,6 +32,9 @@ def add_parsers(sub, float_type):
                      help='best-response: the cooperative bridge gait (library name or file)')
     opt.add_argument('--atlas', type=Path,
                      help='equilibrium: the gait atlas (default: the shipped one)')
+    opt.add_argument('--speeds', action='store_true',
+                     help='atlas: build the speeds atlas (walkers with a speed of their own: '
+                          'speed 0.9-1.1 x the free speed) instead of the free-speed one')
     opt.add_argument('--speed', type=float_type, help='fixed forward speed (free if omitted)')
     opt.add_argument('--stride-frequency', type=float_type,
                      help='fixed stride frequency (on the treadmill: the platform frequency)')
@@ -93,7 +96,8 @@ def cmd_individual(args) -> int:
     if args.problem == 'atlas':
         if args.save is not None and args.save.exists():
             raise GaitError(f'{args.save} exists already; not overwriting an atlas')
-        path = atlas.build(args.save or atlas.PATH,
+        path = atlas.build(args.save or (atlas.SPEEDS_PATH if args.speeds else atlas.PATH),
+                           speed_scales=atlas.SPEED_SCALES if args.speeds else None,
                            progress=lambda m: print(m, file=sys.stderr, flush=True))
         print(f'gait atlas written: {path}')
         return 0
