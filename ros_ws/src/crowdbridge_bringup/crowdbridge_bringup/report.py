@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from crowdbridge_protocol import topics
-from crowdbridge_protocol.codec import batch_from_message
+from crowdbridge_protocol.codec import ForceBatchReader, read_deck
 
 from . import analysis
 
@@ -70,18 +70,25 @@ def load_run(directory: str | Path) -> RunData:
             wanted = {topics.DECK.name, topics.FOOT_FORCES.name, topics.STRIDES.name,
                       topics.EVENTS.name}        # not the 3D scene: the bulk of a recording
             conns = [c for c in reader.connections if c.topic in wanted]
+            batches = ForceBatchReader()
             for conn, _, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
+                # the two per-step topics through the codec's CDR readers (the bulk of a
+                # recording: rosbags' generic deserialisation took ~2/3 of a report)
                 if conn.topic == topics.DECK.name:
-                    p = msg.points[0]
-                    t.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-                    pos.append(p.positions[0])
-                    vel.append(p.velocities[0])
-                    acc.append(p.accelerations[0])
-                elif conn.topic == topics.FOOT_FORCES.name:
-                    batch = batch_from_message(msg)
+                    state = read_deck(raw)
+                    if state is None:
+                        continue
+                    t.append(state[0])
+                    pos.append(state[1])
+                    vel.append(state[2])
+                    acc.append(state[3])
+                    continue
+                if conn.topic == topics.FOOT_FORCES.name:
+                    batch = batches.read(raw)
                     phases.setdefault(batch.stamp_ns, []).append(batch.phase)
-                elif conn.topic == topics.STRIDES.name:
+                    continue
+                msg = reader.deserialize(raw, conn.msgtype)
+                if conn.topic == topics.STRIDES.name:
                     t_s = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) * 1e-9
                     table = np.array([p.positions for p in msg.points]).T
                     strides += [(t_s, name, row) for name, row in zip(msg.joint_names, table,
