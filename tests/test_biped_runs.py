@@ -133,3 +133,19 @@ def test_reoptimising_walkers_over_dds_record_their_choices(domain, tmp_path):
     rows = {r['walker']: r for r in report.walker_table(run)}
     assert sorted(r['last_choice'] for r in rows.values() if r['gait_mode'] == 'reoptimise') \
         == ['deck a=0.0700 f=0.3000'] * 4
+
+
+def test_a_decimated_recording_keeps_every_kth_steps_forces_and_the_whole_deck(domain, tmp_path):
+    out = tmp_path / 'every5'
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--duration', 10,
+                        '--record-every', 5, '--scene-rate', 0, '--record', out,
+                        '--no-progress')
+    assert r.returncode == 0, r.stderr
+    run = report.load_run(out)
+    assert len(run.t) == 1000                                   # every deck state
+    steps = np.round(run.crowd_t * 100).astype(int)
+    assert len(steps) == 200 and (steps % 5 == 0).all()          # forces of every 5th step
+    assert report.summarize(run)['walkers_fallen'] == 0
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--duration', 1,
+                        '--record-every', 0, '--record', tmp_path / 'bad')
+    assert r.returncode == 2 and 'record_every must be >= 1' in r.stderr

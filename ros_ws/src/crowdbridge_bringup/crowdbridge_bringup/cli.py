@@ -104,6 +104,9 @@ def _add_run_options(p, sweep=False):
         p.add_argument('--live', type=_port, nargs='?', const=8765, metavar='PORT',
                        help='serve the run to the Foxglove app while it runs (WebSocket on '
                             'localhost, default port 8765)')
+    p.add_argument('--record-every', type=_positive_int, metavar='K',
+                   help='record the foot-force batches of every K-th step only (long runs; '
+                        'the deck, strides and events stay complete)')
     p.add_argument('--scene-rate', type=_float, metavar='HZ',
                    help='simulated rate of the 3D scene on /crowd/scene (default 20; 0: off, '
                         'as for benchmarks)')
@@ -172,6 +175,7 @@ def load_scenario(args, pedestrians=None):
     walkers = {k: v for k, v in (('gait', args.gait), ('gait_mode', args.gait_mode))
                if v is not None}
     return base.with_overrides(
+        record_every=getattr(args, 'record_every', None),
         pedestrians=pedestrians, per_process=args.per_process, duration=args.duration,
         seed=args.seed, model=args.model, deck=deck, walkers=walkers,
         foreign_walkers=getattr(args, 'foreign_walkers', None))

@@ -175,6 +175,11 @@ class CrowdRecorder(Node):
         if not output:
             raise RecorderError('set the output directory: -p output:=DIR')
         hosts = int(self.declare_parameter('expected_hosts', 0).value)
+        # decimation: the foot forces of every k-th coupling step only (the rest is exact)
+        self.record_every = int(self.declare_parameter('record_every', 1).value)
+        self.h_ns = round(float(self.declare_parameter('coupling_step', 0.01).value) * 1e9)
+        if self.record_every < 1:
+            raise RecorderError(f'record_every must be >= 1, got {self.record_every}')
         foreign = int(self.declare_parameter('expected_foreign_walkers', 0).value)
         self.bag = bag = BagWriter(Path(output))
         self.finished = False
@@ -212,7 +217,12 @@ class CrowdRecorder(Node):
             self._subscribe(topics.EVENTS)
 
     def _writer_for(self, topic):
+        decimated = self.record_every > 1 and topic.name in (topics.FOOT_FORCES.name,
+                                                               topics.FOOT_FORCE.name)
+
         def on_message(cdr: bytes):
+            if decimated and (header_stamp_ns(cdr) // self.h_ns) % self.record_every:
+                return
             self.bag.write(topic.name, cdr)
             if topic.name == topics.EVENTS.name:
                 msg = deserialize_message(cdr, DiagnosticArray)

@@ -57,7 +57,7 @@ class ScenarioError(ParameterError):
 
 #: /bridge keys a scenario sets (the rest of the bridge's table is written by ``run``)
 BRIDGE_KEYS = {k: spec.kind for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
-RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float}
+RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float, 'record_every': int}
 CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers', 'foreign_walkers'}
 ARRIVAL_KEYS = {'initial', 'batch', 'interval'}
 
@@ -90,6 +90,7 @@ class Scenario:
     duration: float = 60.0                           # s
     seed: int = 0
     coupling_step: float = 0.01                      # s
+    record_every: int = 1      # foot-force batches of every k-th step recorded (decimation)
     model: str = 'oscillator'
     pedestrians: int = 100
     per_process: int = 1000
@@ -246,6 +247,9 @@ def validate(s: Scenario) -> Scenario:
                             f'got {s.coupling_step!r}')
     if s.seed < 0:
         raise ScenarioError(f'seed must be >= 0, got {s.seed!r}')
+    if s.record_every < 1:
+        raise ScenarioError(f'record_every must be >= 1 (a step out of how many), got '
+                            f'{s.record_every!r}')
     if s.pedestrians <= 0 and s.resolved is None:
         raise ScenarioError(f'the crowd needs at least one pedestrian, got {s.pedestrians!r} '
                             '(for a run without walkers use --bridge-only)')
@@ -509,6 +513,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
     if recording:
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir),
+            'record_every': s.record_every, 'coupling_step': s.coupling_step,
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
                 params['/bridge']['ros__parameters'].get('foreign_walkers') or [])}}
@@ -610,8 +615,12 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
         if key.startswith('/crowd/host_'):
             section['ros__parameters']['expected_force_subscribers'] = 2 if recording else 1
     if recording:
+        before = (s.resolved.get(f'/{topics.RECORDER_NODE_NAME}') or {}).get(
+            'ros__parameters', {})
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir),
+            'record_every': int(before.get('record_every', 1)),
+            'coupling_step': float(params['/bridge']['ros__parameters']['coupling_step']),
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
                 params['/bridge']['ros__parameters'].get('foreign_walkers') or [])}}
