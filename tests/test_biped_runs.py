@@ -149,3 +149,17 @@ def test_a_decimated_recording_keeps_every_kth_steps_forces_and_the_whole_deck(d
     r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--duration', 1,
                         '--record-every', 0, '--record', tmp_path / 'bad')
     assert r.returncode == 2 and 'record_every must be >= 1' in r.stderr
+    # chunk compression: zstd by default, or none
+    plain = tmp_path / 'plain'
+    r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--duration', 10,
+                        '--record-every', 5, '--scene-rate', 0, '--compression', 'none',
+                        '--record', plain, '--no-progress')
+    assert r.returncode == 0, r.stderr
+    from mcap.reader import make_reader
+
+    def compression(directory):
+        with open(directory / f'{directory.name}_0.mcap', 'rb') as f:
+            return {c.compression for c in make_reader(f).get_summary().chunk_indexes}
+    assert compression(out) == {'zstd'} and compression(plain) == {''}
+    assert (plain / 'plain_0.mcap').stat().st_size > 2 * (out / 'every5_0.mcap').stat().st_size
+    assert np.array_equal(report.load_run(plain).position, run.position)

@@ -107,6 +107,8 @@ def _add_run_options(p, sweep=False):
     p.add_argument('--record-every', type=_positive_int, metavar='K',
                    help='record the foot-force batches of every K-th step only (long runs; '
                         'the deck, strides and events stay complete)')
+    p.add_argument('--compression', choices=['zstd', 'none'],
+                   help='chunk compression of the recording (default zstd)')
     p.add_argument('--scene-rate', type=_float, metavar='HZ',
                    help='simulated rate of the 3D scene on /crowd/scene (default 20; 0: off, '
                         'as for benchmarks)')
@@ -176,6 +178,7 @@ def load_scenario(args, pedestrians=None):
                if v is not None}
     return base.with_overrides(
         record_every=getattr(args, 'record_every', None),
+        record_compression=getattr(args, 'compression', None),
         pedestrians=pedestrians, per_process=args.per_process, duration=args.duration,
         seed=args.seed, model=args.model, deck=deck, walkers=walkers,
         foreign_walkers=getattr(args, 'foreign_walkers', None))

@@ -80,6 +80,10 @@ def bag_file(directory: Path) -> Path:
     return directory / f'{directory.name}_0.mcap'
 
 
+#: chunk compression of a recording: zstd (the default) or none (faster to write, ~3-5x larger)
+COMPRESSIONS = ('zstd', 'none')
+
+
 class RecorderError(RuntimeError):
     """The output cannot be written."""
 
@@ -136,12 +140,16 @@ class Rosbag2Writer(Writer):
 class BagWriter:
     """A rosbag2 MCAP writer for the co-simulation topics (rosbags underneath)."""
 
-    def __init__(self, directory: Path, recorded=None):
+    def __init__(self, directory: Path, recorded=None, compression: str = 'zstd'):
         check_output(directory)
+        if compression not in COMPRESSIONS:
+            raise RecorderError(f'compression must be one of {", ".join(COMPRESSIONS)}, got '
+                                f'{compression!r}')
         self.directory = directory
         self.writer = Rosbag2Writer(directory, version=Writer.VERSION_LATEST,
                                     storage_plugin=StoragePlugin.MCAP)
-        self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        if compression == 'zstd':          # chunks compressed in the file (rosbag2's storage mode)
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self.connections = {}
@@ -181,7 +189,8 @@ class CrowdRecorder(Node):
         if self.record_every < 1:
             raise RecorderError(f'record_every must be >= 1, got {self.record_every}')
         foreign = int(self.declare_parameter('expected_foreign_walkers', 0).value)
-        self.bag = bag = BagWriter(Path(output))
+        compression = str(self.declare_parameter('compression', 'zstd').value)
+        self.bag = bag = BagWriter(Path(output), compression=compression)
         self.finished = False
         # The writers each reader must have matched (our side) before the run
         # starts: the bridge's deck and events, every host's foot forces,

@@ -91,6 +91,7 @@ class Scenario:
     seed: int = 0
     coupling_step: float = 0.01                      # s
     record_every: int = 1      # foot-force batches of every k-th step recorded (decimation)
+    record_compression: str = 'zstd'   # chunk compression of the recording: zstd or none
     model: str = 'oscillator'
     pedestrians: int = 100
     per_process: int = 1000
@@ -247,6 +248,9 @@ def validate(s: Scenario) -> Scenario:
                             f'got {s.coupling_step!r}')
     if s.seed < 0:
         raise ScenarioError(f'seed must be >= 0, got {s.seed!r}')
+    if s.record_compression not in ('zstd', 'none'):
+        raise ScenarioError(f'record compression must be zstd or none, got '
+                            f'{s.record_compression!r}')
     if s.record_every < 1:
         raise ScenarioError(f'record_every must be >= 1 (a step out of how many), got '
                             f'{s.record_every!r}')
@@ -512,7 +516,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
         params[f'/crowd/{w["name"]}'] = {'ros__parameters': values}
     if recording:
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
-            'output': str(record_dir),
+            'output': str(record_dir), 'compression': s.record_compression,
             'record_every': s.record_every, 'coupling_step': s.coupling_step,
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
@@ -619,6 +623,7 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
             'ros__parameters', {})
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir),
+            'compression': str(before.get('compression', 'zstd')),
             'record_every': int(before.get('record_every', 1)),
             'coupling_step': float(params['/bridge']['ros__parameters']['coupling_step']),
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
