@@ -84,6 +84,11 @@ EVENT_RESOLVE = 'gait_resolve'
 EVENT_FINISHED = 'finished'
 
 
+def run_finished(events) -> bool:
+    """Whether a /crowd/events message (a DiagnosticArray) holds the bridge's ``finished``."""
+    return any(s.name == '/bridge' and s.message == EVENT_FINISHED for s in events.status)
+
+
 def walker_name(index: int) -> str:
     """Node name of walker ``index`` (``ped_0000``), inside ``/crowd``."""
     return f'ped_{index:04d}'

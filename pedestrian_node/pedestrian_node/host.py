@@ -182,7 +182,7 @@ class HostNode(Node):
                                                 geometry['fallen'][on])))
 
     def _on_events(self, msg: DiagnosticArray):
-        if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED for s in msg.status):
+        if topics.run_finished(msg):
             self.finished = True
 
 

@@ -68,8 +68,7 @@ class LiveNode(Node):
             channel.log(bytes(cdr), log_time=stamp)
             if topic.name == topics.EVENTS.name:
                 msg = deserialize_message(cdr, DiagnosticArray)
-                if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED
-                       for s in msg.status):
+                if topics.run_finished(msg):
                     self.finished = True
         return on_message
 

@@ -235,8 +235,7 @@ class CrowdRecorder(Node):
             self.bag.write(topic.name, cdr)
             if topic.name == topics.EVENTS.name:
                 msg = deserialize_message(cdr, DiagnosticArray)
-                if any(s.name == '/bridge' and s.message == topics.EVENT_FINISHED
-                       for s in msg.status):
+                if topics.run_finished(msg):
                     self.finished = True
         return on_message
 
