@@ -40,6 +40,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/cosim_scaling.py
 	$(BIN)/python bench/optimizer.py
 	$(BIN)/python bench/walkers.py
+	$(BIN)/python bench/startup.py
 
 onset-figure: $(STAMP)
 	rm -rf runs/onset

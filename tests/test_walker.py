@@ -246,6 +246,11 @@ def test_the_crowds_numpy_stance_is_the_optimizers_stance():
                                rtol=1e-13, atol=1e-13)
     force, _ = biped.constraint_force(s, foot, acc, 0.0)
     np.testing.assert_allclose(stance.leg_force(s, foot, acc), force, rtol=1e-13, atol=1e-13)
+    # the design model's stance, on a platform that moves with the walker (bridge: mu > 0)
+    for platform in ((0.0, 0.0, 0.0), (1.3, 0.0, 0.0), (0.4, 0.02, 0.3)):
+        np.testing.assert_allclose(stance.platform_step(s, foot, np.array(platform), 0.03),
+                                   biped.stance_step(s, foot, platform, 0.03),
+                                   rtol=1e-12, atol=1e-13)
     for mine, theirs in zip(stance.leg(s, foot), biped.leg(s, foot), strict=True):
         np.testing.assert_array_equal(mine, theirs)
     # the impulses, on a platform the walker cannot move

@@ -49,6 +49,30 @@ LEAN_NODE = {
 }
 
 
+class _NoParameterEvents:
+    """Stands in for a node's ``/parameter_events`` publisher: publishes nothing."""
+
+    def publish(self, msg) -> None:
+        pass
+
+
+class WithoutParameterEvents:
+    """A node mixin: no ``/parameter_events`` publisher.
+
+    rclcpp has ``NodeOptions().start_parameter_event_publisher(false)``;
+    rclpy has no such option.  rclpy's ``Node`` creates that publisher for every node: for a host's
+    thousand walker nodes a thousand DDS writers, each announced to every
+    other process of the run, half of the cost of creating a walker node and
+    most of the discovery traffic of a large crowd (``docs/ros2_notes.md``).
+    A walker's parameters are fixed for the run; nobody listens to them change.
+    """
+
+    def create_publisher(self, msg_type, topic, *args, **kwargs):
+        if topic == '/parameter_events':
+            return _NoParameterEvents()
+        return super().create_publisher(msg_type, topic, *args, **kwargs)
+
+
 #: Fast DDS XML settings of every node (a 50 ms writer heartbeat; the file says why)
 FASTDDS_PROFILE = Path(__file__).with_name('fastdds_profile.xml')
 _PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')

@@ -90,8 +90,13 @@ def run_finished(events) -> bool:
 
 
 def walker_name(index: int) -> str:
-    """Node name of walker ``index`` (``ped_0000``), inside ``/crowd``."""
+    """Node name of walker ``index`` (``ped_0000``, ``ped_10000``), inside ``/crowd``."""
     return f'ped_{index:04d}'
+
+
+def roster_order(name: str) -> tuple:
+    """Sort key of walker names in roster order (``ped_9999`` before ``ped_10000``)."""
+    return (len(name), name)
 
 
 def host_name(index: int) -> str:

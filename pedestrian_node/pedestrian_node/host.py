@@ -39,7 +39,7 @@ from crowdbridge_protocol.codec import (
     read_deck,
 )
 from crowdbridge_protocol.deck_motion import DeckSample, amplitude_and_phase
-from crowdbridge_protocol.node_parameters import declare
+from crowdbridge_protocol.node_parameters import ParameterFiles, declare, params_files
 from crowdbridge_protocol.parameters import ParameterError
 from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner, leave_after_readers
 
@@ -52,12 +52,20 @@ EXIT_BAD_PARAMETER = 2
 EXIT_DISCOVERY = 3
 
 
-class WalkerNode(Node):
-    """One pedestrian: a lean node that owns its parameters."""
+class WalkerNode(qos.WithoutParameterEvents, Node):
+    """One pedestrian: a lean node that owns its parameters (and publishes none of their events).
 
-    def __init__(self, name: str, model, context=None):
+    Created as a component container creates its nodes: without the
+    process's global arguments, with its section of the parameter files as
+    overrides (``ParameterFiles``; rcl would copy the whole file per node).
+    """
+
+    def __init__(self, name: str, model, files: ParameterFiles, context=None):
+        lean = dict(qos.LEAN_NODE)
+        overrides = lean.pop('parameter_overrides') + files.overrides(
+            f'/{topics.CROWD_NAMESPACE}/{name}')
         super().__init__(name, namespace=topics.CROWD_NAMESPACE, context=context,
-                         **qos.LEAN_NODE)
+                         use_global_arguments=False, parameter_overrides=overrides, **lean)
         self.values = declare(self, model.all_parameters(), where=f'walker {name}: ',
                               defaults={'leave_time': topics.STAYS})
 
@@ -65,7 +73,7 @@ class WalkerNode(Node):
 class HostNode(Node):
     """DDS in and out of a :class:`CrowdHost`."""
 
-    def __init__(self):
+    def __init__(self, files: ParameterFiles):
         super().__init__('host', namespace=topics.CROWD_NAMESPACE, **qos.LEAN_NODE)
         p = declare(self, HOST_PARAMETERS, where=f'{self.get_fully_qualified_name()}: ')
         names = p['walkers']
@@ -77,7 +85,8 @@ class HostNode(Node):
             raise ParameterError(str(exc)) from None
         self.expected_subscribers = p['expected_force_subscribers']
         self.discovery_timeout = p['discovery_timeout']
-        self.walker_nodes = [WalkerNode(n, model_cls, context=self.context) for n in names]
+        self.walker_nodes = [WalkerNode(n, model_cls, files, context=self.context)
+                             for n in names]
         values = {name: np.array([w.values[name] for w in self.walker_nodes])
                   for name in model_cls.all_parameters()}
         model = model_cls(values, p['deck_natural_frequency'], p['deck_sway_frequency'] or None)
@@ -252,7 +261,7 @@ def main(argv=None):
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     try:
-        host = HostNode()
+        host = HostNode(ParameterFiles(params_files(sys.argv if argv is None else argv)))
     except ParameterError as exc:
         print(f'pedestrian_node: error: {exc}', file=sys.stderr)
         rclpy.try_shutdown()

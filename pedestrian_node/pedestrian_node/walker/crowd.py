@@ -57,7 +57,7 @@ from crowdbridge_protocol import topics
 from ..gait import cost as metabolic
 from ..gait.biped import NX, VX, VY, VZ, ZP, ZPD, J, X, Y, Z
 from . import stance
-from .cycle import sampled_step
+from .cycle import sampled_step, sampled_steps
 from .design import Controller
 
 SUBSTEPS = 1
@@ -139,8 +139,7 @@ class WalkerCrowd:
         self.clock = np.zeros(n)               # walker time since joining
         # the canonical steps walkers start from, built now rather than at the first
         # coupling step (a co-simulation's stepping paid ~40 ms per distinct gait there)
-        for c in controllers:
-            sampled_step(c.gait)
+        sampled_steps([c.gait for c in controllers])
 
     def _adopt(self, idx):
         """Walkers ``idx`` take the nominal step and feedback of their ``gait_index``."""

@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..gait import biped
 from ..gait.biped import PLATFORM, VX, VY, VZ, ZP, ZPD, X, Y, Z
 from ..gait.biped import F as BIPED
 from ..gait.errors import GaitError
 from ..gait.ip_problem import Solution, unpack
+from .stance import platform_step
 
 #: substeps of the design model's RK4 per step (the optimizer's mesh is 30)
 DESIGN_INTERVALS = 60
@@ -133,8 +133,9 @@ def integrate_stance(s, foot, platform, duration, intervals=DESIGN_INTERVALS):
     """
     dt = duration / intervals
     if np.ndim(s) == 2:
+        platform = np.asarray(platform, dtype=float)
         for _ in range(intervals):
-            s = biped.stance_step(s, foot, platform, dt)
+            s = platform_step(s, foot, platform, dt)
         return s
     for _ in range(intervals):
         s = np.asarray(BIPED['rk4'](s, foot, platform, dt)).ravel()
@@ -150,13 +151,27 @@ def sampled_step(gait: NominalGait, samples: int = 600) -> tuple[np.ndarray, np.
     Walkers that start part-way through a step start from this (interpolated),
     built once per gait with the design model.
     """
-    key = f'{gait.name}:{samples}'
-    if key not in _SAMPLES:
-        dt = gait.step_time / samples
-        s = np.concatenate([gait.start, [0.0, 0.0]])
+    return sampled_steps([gait], samples)[0]
+
+
+def sampled_steps(gaits: list[NominalGait], samples: int = 600) -> list:
+    """:func:`sampled_step` of several gaits, those not built yet integrated together.
+
+    One column per gait: a host with twenty distinct gaits (its walkers'
+    bodies) builds them in one pass rather than twenty.
+    """
+    todo = list({f'{g.name}:{samples}': g for g in gaits
+                 if f'{g.name}:{samples}' not in _SAMPLES}.items())
+    if todo:
+        dt = np.array([g.step_time for _, g in todo]) / samples
+        s = np.stack([np.concatenate([g.start, [0.0, 0.0]]) for _, g in todo], axis=1)
+        platform = np.stack([np.asarray(g.platform, dtype=float) for _, g in todo], axis=1)
+        foot = np.zeros((2, len(todo)))
         out = [s]
         for _ in range(samples):
-            s = np.asarray(BIPED['rk4'](s, np.zeros(2), gait.platform, dt)).ravel()
+            s = platform_step(s, foot, platform, dt)
             out.append(s)
-        _SAMPLES[key] = (np.linspace(0.0, gait.step_time, samples + 1), np.array(out).T)
-    return _SAMPLES[key]
+        out = np.array(out)                         # (time, state, gait)
+        for j, (key, g) in enumerate(todo):
+            _SAMPLES[key] = (np.linspace(0.0, g.step_time, samples + 1), out[:, :, j].T.copy())
+    return [_SAMPLES[f'{g.name}:{samples}'] for g in gaits]

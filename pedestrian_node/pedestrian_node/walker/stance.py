@@ -35,6 +35,7 @@ def _translated():
     foot = ca.SX.sym('foot', 2)
     acc = ca.SX.sym('zpdd')
     push = ca.SX.sym('push')
+    platform = ca.SX.sym('platform', len(biped.PLATFORM))    # k, b, mu (the design model)
     r, v_rel = biped.leg(s, foot)
     e = r / biped.norm(r)
     pushed, work = biped.impulse(s, foot, _UNMOVED, push)
@@ -51,10 +52,11 @@ def _translated():
         fn('push_off', [s, foot, push], [pushed, work, e[2]]),
         fn('heel_strike', [s, foot], [struck, heel, biped.leg_length_rate(s, foot), e[2]]),
         fn('stance_rhs', [s, foot, acc], [biped.prescribed_stance_rhs(s, foot, acc)]),
+        fn('platform_stance_rhs', [s, foot, platform], [biped.stance_rhs(s, foot, platform)]),
     )
 
 
-leg, leg_force, unit_leg, push_off, heel_strike, _rhs = _translated()
+leg, leg_force, unit_leg, push_off, heel_strike, _rhs, _platform_rhs = _translated()
 leg.__doc__ = 'Leg vector ``r`` (foot to body) and body velocity relative to the foot, (3, n) each.'
 leg_force.__doc__ = 'Constraint force holding the leg at length 1 on a deck of given acceleration.'
 unit_leg.__doc__ = 'Unit leg vector (3, n), leg-length rate relative to the deck, and leg length.'
@@ -63,6 +65,11 @@ leg's lateral direction."""
 heel_strike.__doc__ = """Plastic heel-strike on ``foot``: the state after it, the impulse it needs
 (negative: the leg would have to pull; then none is applied), the leg-length rate
 before it and the leg's lateral direction."""
+
+
+def platform_step(s, foot, platform, dt):
+    """One RK4 step of stance on the platform ``(k, b, mu)`` (the design model's, per column)."""
+    return biped.rk4(lambda tau, x: _platform_rhs(x, foot, platform), s, dt)
 
 
 def step(s, foot, deck_acceleration, dt):

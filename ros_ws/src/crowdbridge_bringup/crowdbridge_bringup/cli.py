@@ -109,6 +109,11 @@ def _add_run_options(p, sweep=False):
                         'the deck, strides and events stay complete)')
     p.add_argument('--compression', choices=['zstd', 'none'],
                    help='chunk compression of the recording (default zstd)')
+    p.add_argument('--max-bag-size', type=_positive_int, metavar='BYTES',
+                   help='split the recording into files of this size (<dir>_0.mcap, '
+                        '<dir>_1.mcap, ...; as ros2 bag record)')
+    p.add_argument('--max-bag-duration', type=_float, metavar='S',
+                   help='split the recording into files of this many simulated seconds')
     p.add_argument('--scene-rate', type=_float, metavar='HZ',
                    help='simulated rate of the 3D scene on /crowd/scene (default 20; 0: off, '
                         'as for benchmarks)')
@@ -120,6 +125,10 @@ def _add_run_options(p, sweep=False):
     p.add_argument('--discovery-range', choices=['localhost', 'subnet'], default='localhost',
                    help='DDS discovery: localhost (default) or the subnet, for walkers on '
                         'other machines')
+    p.add_argument('--discovery', choices=['simple', 'server'], default='simple',
+                   help='DDS discovery protocol: simple (every process finds every other, '
+                        'the default) or server (a Fast DDS discovery server, '
+                        'fast-discovery-server, started and stopped with the run)')
     if not sweep:
         p.add_argument('--foreign-walkers', type=_names, metavar='NAME[,NAME...]',
                        help='walkers of the crowd answered by nodes of your own on '
@@ -179,6 +188,8 @@ def load_scenario(args, pedestrians=None):
     return base.with_overrides(
         record_every=getattr(args, 'record_every', None),
         record_compression=getattr(args, 'compression', None),
+        max_bag_size=getattr(args, 'max_bag_size', None),
+        max_bag_duration=getattr(args, 'max_bag_duration', None),
         pedestrians=pedestrians, per_process=args.per_process, duration=args.duration,
         seed=args.seed, model=args.model, deck=deck, walkers=walkers,
         foreign_walkers=getattr(args, 'foreign_walkers', None))
@@ -210,6 +221,7 @@ def cmd_run(args) -> int:
                 f'--remote-hosts {args.remote_hosts}, but the run has {s.hosts} host '
                 f'process(es) ({s.pedestrians} walkers, {s.per_process} per process)')
     result = Run(s, record, domain_id=_domain_id(args), discovery_range=args.discovery_range,
+                 discovery=args.discovery,
                  bridge_only=args.bridge_only, progress=not args.no_progress,
                  live_port=args.live, remote_hosts=args.remote_hosts).execute()
     for m in result.messages:
@@ -223,6 +235,9 @@ def cmd_run(args) -> int:
               f"{sm['wall_seconds']:.2f} s ({sm.get('real_time_factor') or 0:.1f}x real time), "
               f"{sm['walkers']} walkers, {len(lost)} lost, "
               f"deck peak {sm['deck_peak_m'] * 1e3:.2f} mm")
+        if sm.get('startup_seconds') is not None:
+            print(f"start-up: {sm['startup_seconds']:.1f} s to step 0 "
+                  f"(discovery {sm.get('discovery_seconds', 0.0):.1f} s of it)")
         if lost:
             print(f"walkers lost: {', '.join(lost[:20])}{' ...' if len(lost) > 20 else ''}")
     if result.record_dir is not None:
@@ -261,7 +276,8 @@ def cmd_sweep(args) -> int:
     scenarios = [load_scenario(args, pedestrians=n) for n in sizes]
     out = args.out or Path('runs') / f'sweep_{_stamp()}'
     return sweep(scenarios, out, domain_id=_domain_id(args),
-                 discovery_range=args.discovery_range, progress=not args.no_progress)
+                 discovery_range=args.discovery_range, discovery=args.discovery,
+                 progress=not args.no_progress)
 
 
 def main(argv=None) -> int:

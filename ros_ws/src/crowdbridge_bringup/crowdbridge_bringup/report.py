@@ -157,7 +157,7 @@ def walker_table(run: RunData, steady_fraction: float = 0.25) -> list[dict]:
     by_walker: dict[str, list] = {}
     for t, name, row in run.strides:
         by_walker.setdefault(name, []).append((t, row))
-    names = sorted(set(by_walker) | set(run.falls) | set(run.bodies))
+    names = sorted(set(by_walker) | set(run.falls) | set(run.bodies), key=topics.roster_order)
     i_cot = topics.STRIDE_FIELDS.index('cost_of_transport')
     i_time = topics.STRIDE_FIELDS.index('stride_time')
     i_width = topics.STRIDE_FIELDS.index('step_width')

@@ -51,13 +51,18 @@ from pedestrian_node.parameters import HOST_PARAMETERS
 TWO_PI = 2.0 * math.pi
 
 
+#: the largest crowd (walker names ped_0000 ... ped_99999)
+MAX_PEDESTRIANS = 99_999
+
+
 class ScenarioError(ParameterError):
     """A scenario is malformed or out of range; the message says where."""
 
 
 #: /bridge keys a scenario sets (the rest of the bridge's table is written by ``run``)
 BRIDGE_KEYS = {k: spec.kind for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
-RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float, 'record_every': int}
+RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float, 'record_every': int,
+            'max_bag_size': int, 'max_bag_duration': float}
 CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers', 'foreign_walkers'}
 ARRIVAL_KEYS = {'initial', 'batch', 'interval'}
 
@@ -92,6 +97,8 @@ class Scenario:
     coupling_step: float = 0.01                      # s
     record_every: int = 1      # foot-force batches of every k-th step recorded (decimation)
     record_compression: str = 'zstd'   # chunk compression of the recording: zstd or none
+    max_bag_size: int = 0          # bytes: a recording's files split at this size (0: never)
+    max_bag_duration: float = 0.0  # simulated s: ... or at this duration (0: never)
     model: str = 'oscillator'
     pedestrians: int = 100
     per_process: int = 1000
@@ -251,14 +258,17 @@ def validate(s: Scenario) -> Scenario:
     if s.record_compression not in ('zstd', 'none'):
         raise ScenarioError(f'record compression must be zstd or none, got '
                             f'{s.record_compression!r}')
+    if s.max_bag_size < 0 or not (s.max_bag_duration >= 0 and math.isfinite(s.max_bag_duration)):
+        raise ScenarioError(f'max_bag_size (bytes) and max_bag_duration (s) must be >= 0 (0: one '
+                            f'file), got {s.max_bag_size!r} and {s.max_bag_duration!r}')
     if s.record_every < 1:
         raise ScenarioError(f'record_every must be >= 1 (a step out of how many), got '
                             f'{s.record_every!r}')
     if s.pedestrians <= 0 and s.resolved is None:
         raise ScenarioError(f'the crowd needs at least one pedestrian, got {s.pedestrians!r} '
                             '(for a run without walkers use --bridge-only)')
-    if s.pedestrians > 9999:
-        raise ScenarioError(f'at most 9999 pedestrians, got {s.pedestrians!r}')
+    if s.pedestrians > MAX_PEDESTRIANS:
+        raise ScenarioError(f'at most {MAX_PEDESTRIANS} pedestrians, got {s.pedestrians!r}')
     if s.per_process <= 0:
         raise ScenarioError(f'per_process must be >= 1 walker per host, got {s.per_process!r}')
     try:
@@ -518,6 +528,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir), 'compression': s.record_compression,
             'record_every': s.record_every, 'coupling_step': s.coupling_step,
+            'max_bag_size': s.max_bag_size, 'max_bag_duration': float(s.max_bag_duration),
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
                 params['/bridge']['ros__parameters'].get('foreign_walkers') or [])}}
@@ -625,6 +636,8 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
             'output': str(record_dir),
             'compression': str(before.get('compression', 'zstd')),
             'record_every': int(before.get('record_every', 1)),
+            'max_bag_size': int(before.get('max_bag_size', 0)),
+            'max_bag_duration': float(before.get('max_bag_duration', 0.0)),
             'coupling_step': float(params['/bridge']['ros__parameters']['coupling_step']),
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
@@ -632,6 +645,34 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
     return params
 
 
-def dump_params(params: dict, path: Path) -> None:
-    """Write a ROS 2 parameter file (floats round-trip exactly through repr)."""
-    path.write_text(yaml.safe_dump(params, sort_keys=False, default_flow_style=None, width=120))
+def host_sections(params: dict, host_key: str) -> list[str]:
+    """The sections of a run's parameter file that host ``host_key`` reads: its own, its walkers'.
+
+    rcl copies every parameter file of a process for each node it creates;
+    a host given only its own walkers' sections starts in time linear in
+    its walkers, whatever the crowd (``docs/ros2_notes.md``).
+    """
+    walkers = params[host_key]['ros__parameters']['walkers']
+    keys = ['/**', host_key] + [f'/{topics.CROWD_NAMESPACE}/{name}' for name in walkers]
+    return [k for k in keys if k in params]
+
+
+def params_text(params: dict) -> dict[str, str]:
+    """Each node section of a parameter file as YAML; joined in order, the whole file.
+
+    Floats round-trip exactly through repr.
+    """
+    dumper = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)      # the same text, 3x faster
+    return {k: yaml.dump({k: v}, Dumper=dumper, sort_keys=False, default_flow_style=None,
+                         width=120) for k, v in params.items()}
+
+
+def dump_params(params: dict, path: Path, keys: list[str] | None = None,
+                text: dict[str, str] | None = None) -> None:
+    """Write a ROS 2 parameter file of ``params`` (of its sections ``keys``, default all).
+
+    ``text``: the sections already as YAML (:func:`params_text`), when one
+    run writes several files from them.
+    """
+    text = text if text is not None else params_text(params)
+    path.write_text(''.join(text[k] for k in (keys if keys is not None else params)))

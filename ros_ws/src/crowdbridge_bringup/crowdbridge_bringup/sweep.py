@@ -54,6 +54,7 @@ def analytic_critical_size(s: Scenario) -> float:
 
 
 def sweep(scenarios: list[Scenario], out: Path, domain_id=None, discovery_range='localhost',
+          discovery='simple',
           progress=True) -> int:
     if out.exists() and any(out.iterdir()):
         raise ScenarioError(f'{out} exists and is not empty; choose a new --out')
@@ -62,7 +63,8 @@ def sweep(scenarios: list[Scenario], out: Path, domain_id=None, discovery_range=
     for s in scenarios:
         print(f'sweep: N = {s.pedestrians} ({s.duration:g} sim s)', file=sys.stderr, flush=True)
         result = Run(s, out / f'n_{s.pedestrians:04d}', domain_id=domain_id,
-                     discovery_range=discovery_range, progress=progress).execute()
+                     discovery_range=discovery_range, discovery=discovery,
+                     progress=progress).execute()
         if result.exit_code != EXIT_OK or result.record_dir is None:
             print(f'sweep: run with N = {s.pedestrians} failed (exit {result.exit_code}): '
                   + '; '.join(result.messages), file=sys.stderr)
