@@ -149,17 +149,24 @@ def test_a_decimated_recording_keeps_every_kth_steps_forces_and_the_whole_deck(d
     r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--duration', 1,
                         '--record-every', 0, '--record', tmp_path / 'bad')
     assert r.returncode == 2 and 'record_every must be >= 1' in r.stderr
-    # chunk compression: zstd by default, or none
+    # chunk compression: zstd by default, or none; and split into files of 4 simulated s
     plain = tmp_path / 'plain'
     r = run_crowdbridge('run', '--model', 'biped', '--pedestrians', 4, '--duration', 10,
                         '--record-every', 5, '--scene-rate', 0, '--compression', 'none',
-                        '--record', plain, '--no-progress')
+                        '--max-bag-duration', 4, '--record', plain, '--no-progress')
     assert r.returncode == 0, r.stderr
     from mcap.reader import make_reader
+
+    from crowdbridge_bringup.recorder import bag_files
 
     def compression(directory):
         with open(directory / f'{directory.name}_0.mcap', 'rb') as f:
             return {c.compression for c in make_reader(f).get_summary().chunk_indexes}
     assert compression(out) == {'zstd'} and compression(plain) == {''}
-    assert (plain / 'plain_0.mcap').stat().st_size > 2 * (out / 'every5_0.mcap').stat().st_size
-    assert np.array_equal(report.load_run(plain).position, run.position)
+    files = bag_files(plain)
+    assert [f.name for f in files] == ['plain_0.mcap', 'plain_1.mcap', 'plain_2.mcap']
+    assert sum(f.stat().st_size for f in files) > 2 * (out / 'every5_0.mcap').stat().st_size
+    # the report reads the split recording whole: the same run, byte for byte
+    split = report.load_run(plain)
+    assert np.array_equal(split.position, run.position)
+    assert np.array_equal(split.crowd_t, run.crowd_t)

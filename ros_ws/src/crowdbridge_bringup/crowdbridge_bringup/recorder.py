@@ -10,6 +10,12 @@ record, zstd-compressed chunks, and ``metadata.yaml`` beside the file::
     <dir>/<dir>_0.mcap
     <dir>/metadata.yaml
 
+Long runs split like ``ros2 bag record --max-bag-size/--max-bag-duration``:
+a new file ``<dir>_1.mcap``, ``<dir>_2.mcap`` ... once the current one holds
+``max_bag_size`` bytes or ``max_bag_duration`` simulated seconds; each file
+is a complete MCAP (every schema and channel), all of them listed in
+``metadata.yaml`` (``relative_file_paths``, ``files``).
+
 Log times are the messages' own ``header.stamp`` (simulation time), so a
 recording does not depend on wall-clock scheduling.  Chunks are flushed to
 disk as they fill; on SIGINT or SIGTERM, or when the bridge announces the
@@ -42,7 +48,12 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 from rosbags.rosbag2.storage_mcap import Channel as McapChannel
-from rosbags.rosbag2.storage_mcap import McapWriter, write_channel, write_string
+from rosbags.rosbag2.storage_mcap import (
+    McapWriter,
+    write_channel,
+    write_schema,
+    write_string,
+)
 from rosbags.typesys import Stores, get_typestore
 
 from crowdbridge_protocol import qos, topics
@@ -75,9 +86,19 @@ def header_stamp_ns(cdr: bytes, offset: int = 4) -> int:
     return sec * 1_000_000_000 + nanosec
 
 
-def bag_file(directory: Path) -> Path:
-    """The MCAP file of a run directory, as rosbag2 names it."""
-    return directory / f'{directory.name}_0.mcap'
+def bag_file(directory: Path, index: int = 0) -> Path:
+    """The MCAP file ``index`` of a run directory, as rosbag2 names it (split: 1, 2, ...)."""
+    return directory / f'{directory.name}_{index}.mcap'
+
+
+def bag_files(directory: Path) -> list[Path]:
+    """Every MCAP file of a recording, in order: those its metadata.yaml lists."""
+    import yaml
+    meta = directory / 'metadata.yaml'
+    if not meta.exists():
+        return [bag_file(directory)]
+    info = yaml.safe_load(meta.read_text())['rosbag2_bagfile_information']
+    return [directory / name for name in info['relative_file_paths']]
 
 
 #: chunk compression of a recording: zstd (the default) or none (faster to write, ~3-5x larger)
@@ -108,15 +129,30 @@ class Rosbag2McapStorage(McapWriter):
     """rosbags' MCAP storage, as rosbag2 (Jazzy) lays it out.
 
     Two differences from rosbags 0.11.9 (pinned): the file is
-    ``<dir>/<dir>_0.mcap``, and each channel's metadata carries
+    ``<dir>/<dir>_<index>.mcap``, and each channel's metadata carries
     ``topic_type_hash`` (RIHS01) beside ``offered_qos_profiles``.
     """
 
-    def __init__(self, path: Path, compression: CompressionMode) -> None:
+    def __init__(self, path: Path, compression: CompressionMode, index: int = 0) -> None:
         super().__init__(path, compression)
-        target = bag_file(path)
+        target = bag_file(path, index)
         self.path.rename(target)          # the file is open: the handle stays valid
         self.path = target
+
+    def continue_from(self, previous: Rosbag2McapStorage) -> None:
+        """Start this (split) file with every schema and channel of ``previous``."""
+        for schema in previous.schemas:
+            self.schemas.append(schema)
+            write_schema(self.chunk.bio, schema)
+        for channel in previous.channels:
+            self.channels.append(channel)
+            self.channel_stats[channel.id] = 0
+            write_channel(self.chunk.bio, channel, self.schemas)
+
+    @property
+    def size(self) -> int:
+        """Bytes written so far, the open chunk counted uncompressed."""
+        return self.bio.tell() + self.chunk.bio.tell()
 
     def add_connection(self, connection, offered_qos_profiles: str) -> None:
         metadata = BytesIO()
@@ -132,22 +168,88 @@ class Rosbag2McapStorage(McapWriter):
 
 
 class Rosbag2Writer(Writer):
-    """rosbags' rosbag2 writer with :class:`Rosbag2McapStorage`."""
+    """rosbags' rosbag2 writer with :class:`Rosbag2McapStorage`, split by size or duration.
+
+    ``max_bag_size`` (bytes) and ``max_bag_duration`` (ns of log time), 0
+    for no limit: the limit reached, the file is finished and the next
+    message opens ``<dir>_<k+1>.mcap``, as rosbag2's writer splits.
+    """
 
     STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: Rosbag2McapStorage}
+
+    def __init__(self, path: Path, *args, max_bag_size: int = 0, max_bag_duration: int = 0,
+                 **kwargs) -> None:
+        super().__init__(path, *args, **kwargs)
+        self.max_bag_size = max_bag_size
+        self.max_bag_duration = max_bag_duration
+        self.files: list[dict] = []       # the finished files: path, start, end, count
+        self._file = {'start': None, 'end': 0, 'count': 0}
+
+    def write(self, connection, timestamp: int, data) -> None:
+        f = self._file
+        if f['count'] and ((self.max_bag_size and self.storage.size >= self.max_bag_size)
+                           or (self.max_bag_duration
+                               and timestamp - f['start'] >= self.max_bag_duration)):
+            self._split()
+            f = self._file
+        super().write(connection, timestamp, data)
+        f['start'] = timestamp if f['start'] is None else min(f['start'], timestamp)
+        f['end'] = max(f['end'], timestamp)
+        f['count'] += 1
+
+    def _split(self) -> None:
+        import yaml
+        old = self.storage
+        done = {**self._file, 'path': old.path.name}
+        # the file's own rosbag2 metadata record: itself alone
+        old.close(self.version, yaml.safe_dump({
+            'version': self.version, 'storage_identifier': 'mcap',
+            'relative_file_paths': [done['path']],
+            'starting_time': {'nanoseconds_since_epoch': done['start']},
+            'duration': {'nanoseconds': done['end'] - done['start']},
+            'message_count': done['count']}, sort_keys=False).strip())
+        self.files.append(done)
+        self.storage = Rosbag2McapStorage(self.path, self.compression_mode, len(self.files))
+        self.storage.continue_from(old)
+        self._file = {'start': None, 'end': 0, 'count': 0}
+
+    def close(self) -> None:
+        last = self.storage.path.name
+        super().close()
+        if not self.files:
+            return
+        # rosbags wrote the metadata of the last file alone: list every file
+        import yaml
+        files = self.files + [{**self._file, 'path': last}]
+        doc = yaml.safe_load(self.metapath.read_text())
+        info = doc['rosbag2_bagfile_information']
+        info['relative_file_paths'] = [f['path'] for f in files]
+        info['files'] = [{'path': f['path'],
+                          'starting_time': {'nanoseconds_since_epoch': f['start'] or 0},
+                          'duration': {'nanoseconds': max(0, f['end'] - (f['start'] or 0))},
+                          'message_count': f['count']} for f in files]
+        tmp = self.metapath.with_suffix('.yaml.tmp')
+        tmp.write_text(yaml.safe_dump(doc, sort_keys=False))
+        tmp.replace(self.metapath)
 
 
 class BagWriter:
     """A rosbag2 MCAP writer for the co-simulation topics (rosbags underneath)."""
 
-    def __init__(self, directory: Path, recorded=None, compression: str = 'zstd'):
+    def __init__(self, directory: Path, recorded=None, compression: str = 'zstd',
+                 max_bag_size: int = 0, max_bag_duration: float = 0.0):
         check_output(directory)
         if compression not in COMPRESSIONS:
             raise RecorderError(f'compression must be one of {", ".join(COMPRESSIONS)}, got '
                                 f'{compression!r}')
+        if max_bag_size < 0 or not max_bag_duration >= 0:
+            raise RecorderError(f'max_bag_size (bytes) and max_bag_duration (s) must be >= 0 '
+                                f'(0: no split), got {max_bag_size!r} and {max_bag_duration!r}')
         self.directory = directory
         self.writer = Rosbag2Writer(directory, version=Writer.VERSION_LATEST,
-                                    storage_plugin=StoragePlugin.MCAP)
+                                    storage_plugin=StoragePlugin.MCAP,
+                                    max_bag_size=int(max_bag_size),
+                                    max_bag_duration=round(max_bag_duration * 1e9))
         if compression == 'zstd':          # chunks compressed in the file (rosbag2's storage mode)
             self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
@@ -190,7 +292,11 @@ class CrowdRecorder(Node):
             raise RecorderError(f'record_every must be >= 1, got {self.record_every}')
         foreign = int(self.declare_parameter('expected_foreign_walkers', 0).value)
         compression = str(self.declare_parameter('compression', 'zstd').value)
-        self.bag = bag = BagWriter(Path(output), compression=compression)
+        # split files (rosbag2's --max-bag-size, --max-bag-duration; 0: one file)
+        max_size = int(self.declare_parameter('max_bag_size', 0).value)
+        max_duration = float(self.declare_parameter('max_bag_duration', 0.0).value)
+        self.bag = bag = BagWriter(Path(output), compression=compression,
+                                   max_bag_size=max_size, max_bag_duration=max_duration)
         self.finished = False
         # The writers each reader must have matched (our side) before the run
         # starts: the bridge's deck and events, every host's foot forces,
@@ -274,7 +380,10 @@ def main(argv=None):
                 break
     finally:
         bag.close()
-        print(f'crowd_recorder: wrote {bag.count} messages to {bag_file(bag.directory)}',
+        files = [f['path'] for f in bag.writer.files] + [bag_file(
+            bag.directory, len(bag.writer.files)).name]
+        print(f'crowd_recorder: wrote {bag.count} messages to {bag.directory}/'
+              f'{files[0] if len(files) == 1 else "{" + ",".join(files) + "}"}',
               file=sys.stderr)
         node.destroy_node()
         rclpy.try_shutdown()

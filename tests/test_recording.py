@@ -1,0 +1,81 @@
+"""The recording's files: split by size or duration as rosbag2 splits, read back whole."""
+
+import numpy as np
+import pytest
+import yaml
+
+from crowdbridge_bringup.recorder import BagWriter, RecorderError, bag_files
+from crowdbridge_protocol import topics
+from crowdbridge_protocol.codec import DeckWriter, read_deck
+
+
+def _write_deck(directory, seconds, **split):
+    bag = BagWriter(directory, recorded=[topics.DECK], **split)
+    writer = DeckWriter()
+    steps = round(seconds / 0.01)
+    for k in range(steps):
+        bag.write(topics.DECK.name, bytes(writer.encode(k * 10_000_000, 1e-3 * np.sin(k / 7),
+                                                        0.0, 0.0)))
+    bag.close()
+    return steps
+
+
+def _read_all(directory):
+    from rosbags.highlevel import AnyReader
+    with AnyReader([directory]) as reader:
+        return [read_deck(bytes(raw)) for _, _, raw in reader.messages()]
+
+
+def test_a_recording_splits_by_duration_into_complete_files_listed_in_its_metadata(tmp_path):
+    from mcap.reader import make_reader
+    out = tmp_path / 'rec'
+    steps = _write_deck(out, 3.0, max_bag_duration=1.0)
+    files = bag_files(out)
+    assert [f.name for f in files] == ['rec_0.mcap', 'rec_1.mcap', 'rec_2.mcap']
+    info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == steps
+    assert [f['message_count'] for f in info['files']] == [100, 100, 100]
+    assert [f['starting_time']['nanoseconds_since_epoch'] for f in info['files']] == \
+        [0, 1_000_000_000, 2_000_000_000]
+    # each file on its own: a whole MCAP with the deck's schema and channel
+    for f in files:
+        with open(f, 'rb') as stream:
+            reader = make_reader(stream)
+            summary = reader.get_summary()
+            assert [c.topic for c in summary.channels.values()] == [topics.DECK.name]
+            assert summary.statistics.message_count == 100
+    # read as one recording: every state once, in order
+    states = _read_all(out)
+    assert [s[0] for s in states] == [k * 10_000_000 for k in range(steps)]
+
+
+def test_a_recording_splits_by_size_and_loses_nothing(tmp_path):
+    whole, split = tmp_path / 'whole', tmp_path / 'split'
+    _write_deck(whole, 5.0, compression='none')
+    _write_deck(split, 5.0, compression='none', max_bag_size=20_000)
+    files = bag_files(split)
+    assert len(files) > 3 and bag_files(whole) == [whole / 'whole_0.mcap']
+    # no file much past the limit: beyond it one message, the message index (16 bytes a
+    # message) and the summary, as with rosbag2
+    sizes = [f.stat().st_size for f in files]
+    assert max(sizes) < 1.25 * 20_000 and min(sizes[:-1]) > 20_000
+    assert _read_all(split) == _read_all(whole)
+
+
+def test_split_limits_are_checked(tmp_path):
+    with pytest.raises(RecorderError, match='max_bag_size'):
+        BagWriter(tmp_path / 'bad', recorded=[topics.DECK], max_bag_size=-1)
+
+
+def test_a_scenario_sets_the_split_and_refuses_a_negative_one(tmp_path):
+    from crowdbridge_bringup import scenario
+    from crowdbridge_bringup.cli import SCENARIOS
+    path = tmp_path / 's.yaml'
+    text = (SCENARIOS / 'default.yaml').read_text().replace(
+        'coupling_step: 0.01', 'coupling_step: 0.01\n    max_bag_duration: 300.0', 1)
+    path.write_text(text)
+    s = scenario.load(path)
+    recorder = scenario.resolve(s, tmp_path / 'rec')['/crowd_recorder']['ros__parameters']
+    assert recorder['max_bag_duration'] == 300.0 and recorder['max_bag_size'] == 0
+    with pytest.raises(scenario.ScenarioError, match='max_bag_size'):
+        s.with_overrides(max_bag_size=-5)
