@@ -239,3 +239,17 @@ def test_reoptimisers_with_a_speed_of_their_own_keep_it_on_their_deck_gait():
     assert walked == pytest.approx(v, rel=0.01)
     free = Atlas.load().number('cost_of_transport', 0.07, 0.30)
     assert optimum > free                                    # a set speed costs something
+
+
+def test_the_seed_spread_of_the_swaying_crowds_is_reported_per_case(tmp_path):
+    from crowdbridge_bringup import reoptimise_figures as rf
+    rows = [{'protocol': p, 'pedestrians': n, 'damping_scale': d, 'seed': seed,
+             'deck_amplitude_m': 0.01 * seed + (0.05 if d == 0.4 else 0.0),
+             'walkers_fallen': seed - 1}
+            for p, n in rf.SEED_CASES for d in (1.0, 0.4) for seed in rf.SEEDS]
+    path, out = rf.plot('onset_seeds', rows, tmp_path / 'seeds.png')
+    assert path.exists() and len(out['findings']) == 2 * len(rf.SEED_CASES)
+    first = out['findings'][0]
+    assert first.startswith(f'{rf.SEED_CASES[0][0]}, N = {rf.SEED_CASES[0][1]}, 1x')
+    assert 'deck 10, 20, 30 mm (mean 20, spread 20), fallen [0, 1, 2]' in first
+    assert 'deck 60, 70, 80 mm (mean 70' in out['findings'][1]

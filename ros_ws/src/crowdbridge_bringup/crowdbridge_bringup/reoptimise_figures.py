@@ -2,6 +2,7 @@
 
     crowdbridge figure defectors --out docs/figures   # a crowd in step, a share re-optimising
     crowdbridge figure onset_reoptimise --out docs/figures   # deck sway against crowd size
+    crowdbridge figure onset_seeds --out docs/figures   # how much of it is the crowd drawn
 
 Both run the in-process reference loop (bit-identical to a ROS run) on two
 processes.
@@ -22,6 +23,10 @@ DEFECTOR_SECONDS = 200.0
 WINDOWS = (0, 5, 10, 15, 20, 30, 40, 60, 80, 100, 125, 150, 175, 200)
 ONSET_SIZES = (50, 150, 300, 1000, 3000)
 ONSET_SECONDS = 200.0
+#: the crowds that sway, again with other seeds (another draw of bodies and phases)
+SEED_CASES = tuple([('reoptimise_heterogeneous', n) for n in (1000, 3000)]
+                   + [('free_identical', 3000)])
+SEEDS = (1, 2, 3)
 #: protocols of the onset sweep: (name, what the walkers are)
 PROTOCOLS = {
     'free_identical': 'identical walkers (70 kg, 0.95 m) replaying the planar optimum from '
@@ -74,25 +79,30 @@ def defector_run(share: float, n: int = 1000, seconds: float = DEFECTOR_SECONDS)
     return rows
 
 
-def defectors(pool=None, progress=None) -> list[dict]:
+def _each(run, cases, pool=None, progress=None) -> list:
+    """``run`` of every case (on ``pool`` if given), in order, reporting progress."""
     mapper = pool.map if pool is not None else map
-    rows = []
-    for k, block in enumerate(mapper(defector_run, SHARES)):
-        rows += block
+    out = []
+    for k, result in enumerate(mapper(run, cases)):
+        out.append(result)
         if progress:
-            progress(k + 1, len(SHARES))
-    return rows
+            progress(k + 1, len(cases))
+    return out
+
+
+def defectors(pool=None, progress=None) -> list[dict]:
+    return [row for block in _each(defector_run, SHARES, pool, progress) for row in block]
 
 
 def onset_run(case) -> dict:
-    """One crowd of a protocol on the free deck, started 10 mm out."""
+    """One crowd on the free deck, started 10 mm out: ``(protocol, N, damping[, seed])``."""
     from .reference import run
     from .scenario import Arrival
-    protocol, n, damping = case
+    protocol, n, damping, seed = case if len(case) == 4 else (*case, 1)
     walkers = {'gait_mode': 'replay' if protocol == 'free_identical' else 'reoptimise'}
     if protocol in ('free_identical', 'reoptimise_identical'):
         walkers.update(mass=70.0, leg_length=0.95)
-    s = _base().with_overrides(pedestrians=n, per_process=1000, duration=ONSET_SECONDS, seed=1,
+    s = _base().with_overrides(pedestrians=n, per_process=1000, duration=ONSET_SECONDS, seed=seed,
                                deck={'damping_scale': damping, 'initial_displacement': 0.01},
                                walkers=walkers)
     if protocol == 'reoptimise_build_up':
@@ -102,7 +112,7 @@ def onset_run(case) -> dict:
     t, y = result.deck[:, 0], result.deck[:, 1]
     steady = t >= t[-1] - 0.25 * ONSET_SECONDS
     late = [row[COT] for tt, _, row in result.strides if tt >= t[-1] - 0.25 * ONSET_SECONDS]
-    return {'protocol': protocol, 'pedestrians': n, 'damping_scale': damping,
+    return {'protocol': protocol, 'pedestrians': n, 'damping_scale': damping, 'seed': seed,
             'duration_s': float(t[-1] + 0.01),
             'deck_amplitude_m': float(np.ptp(y[steady]) / 2),
             'deck_peak_m': float(np.abs(y).max()),
@@ -115,17 +125,17 @@ def onset_run(case) -> dict:
 
 
 def onset(pool=None, progress=None) -> list[dict]:
-    mapper = pool.map if pool is not None else map
     cases = [(p, n, d) for p in PROTOCOLS for d in (1.0, 0.4) for n in ONSET_SIZES]
-    rows = []
-    for k, row in enumerate(mapper(onset_run, cases)):
-        rows.append(row)
-        if progress:
-            progress(k + 1, len(cases))
-    return rows
+    return _each(onset_run, cases, pool, progress)
 
 
-FIGURES = {'defectors': defectors, 'onset_reoptimise': onset}
+def onset_seeds(pool=None, progress=None) -> list[dict]:
+    """The swaying crowds of the onset sweep with :data:`SEEDS` (seed 1 is the sweep's own)."""
+    cases = [(p, n, d, seed) for p, n in SEED_CASES for d in (1.0, 0.4) for seed in SEEDS]
+    return _each(onset_run, cases, pool, progress)
+
+
+FIGURES = {'defectors': defectors, 'onset_reoptimise': onset, 'onset_seeds': onset_seeds}
 
 
 def plot(name: str, rows: list[dict], path):
@@ -134,7 +144,33 @@ def plot(name: str, rows: list[dict], path):
     import matplotlib.pyplot as plt
     if name == 'defectors':
         return _plot_defectors(plt, rows, path)
+    if name == 'onset_seeds':
+        return _plot_seeds(plt, rows, path)
     return _plot_onset(plt, rows, path)
+
+
+def _plot_seeds(plt, rows, path):
+    fig, ax = plt.subplots(figsize=(8, 4.4))
+    labels, findings = [], []
+    cases = [(p, n, d) for p, n in SEED_CASES for d in (1.0, 0.4)]
+    for x, (p, n, d) in enumerate(cases):
+        rs = [r for r in rows if r['protocol'] == p and int(r['pedestrians']) == n
+              and float(r['damping_scale']) == d]
+        amp = np.array([float(r['deck_amplitude_m']) * 1e3 for r in rs])
+        ax.plot([x] * len(amp), amp, 'o', color='C0' if d == 1.0 else 'C1', ms=5)
+        labels.append(f'{p.replace("reoptimise_", "reopt. ")}\nN = {n}, {d:g}x')
+        fallen = [int(r['walkers_fallen']) for r in rs]
+        findings.append(f'{p}, N = {n}, {d:g}x, seeds {[int(r["seed"]) for r in rs]}: deck '
+                        f'{", ".join(f"{a:.0f}" for a in amp)} mm (mean {amp.mean():.0f}, '
+                        f'spread {np.ptp(amp):.0f}), fallen {fallen}')
+    ax.set_xticks(range(len(cases)), labels, fontsize=7)
+    ax.set_ylabel('steady deck amplitude [mm] (last 50 s of 200)')
+    ax.set_title(f'The swaying crowds with seeds {", ".join(map(str, SEEDS))}')
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path, {'findings': findings}
 
 
 def _plot_defectors(plt, rows, path):
