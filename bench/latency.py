@@ -116,15 +116,43 @@ class Machines:
         self.relay.wait()
 
 
-def ping_ms(m: Machines) -> float:
-    """Median round trip A -> B (ms), through the relay."""
+ECHO = """
+import socket, sys
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.bind(('0.0.0.0', 7411))
+print('up', flush=True)
+for _ in range(int(sys.argv[1])):
+    data, peer = s.recvfrom(64)
+    s.sendto(data, peer)
+"""
+PROBE = """
+import socket, statistics, sys, time
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.settimeout(2.0)
+rtt = []
+for k in range(int(sys.argv[2])):
+    t = time.perf_counter()
+    s.sendto(b'%d' % k, (sys.argv[1], 7411))
+    s.recvfrom(64)
+    rtt.append(time.perf_counter() - t)
+    time.sleep(0.05)
+print(1000 * statistics.median(rtt))
+"""
+
+
+def echo_ms(m: Machines, count: int = 9) -> float:
+    """Median UDP round trip A -> B -> A (ms), through the relay (no ping here)."""
     b_address = _ip('-n', m.b, '-4', '-o', 'addr', 'show').stdout.split('inet ')[-1].split('/')[0]
-    r = subprocess.run(m.exec_a + ['ping', '-c', '5', '-i', '0.2', '-q', b_address],
-                       capture_output=True, text=True)
-    for line in r.stdout.splitlines():
-        if 'min/avg/max' in line:
-            return float(line.split('=')[1].split('/')[1])
-    return float('nan')
+    echo = subprocess.Popen(m.exec_b + [sys.executable, '-c', ECHO, str(count)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        echo.stdout.readline()
+        r = subprocess.run(m.exec_a + [sys.executable, '-c', PROBE, b_address, str(count)],
+                           capture_output=True, text=True, timeout=60)
+        return float(r.stdout.strip()) if r.returncode == 0 else float('nan')
+    finally:
+        echo.kill()
+        echo.wait()
 
 
 def run_over(m: Machines, seconds: float, domain: int) -> dict:
@@ -180,14 +208,14 @@ def main():
     for i, d in enumerate(float(x) for x in args.delays.split(',')):
         m = Machines(d / 1000)
         try:
-            rtt = ping_ms(m)
+            rtt = echo_ms(m)
             s = run_over(m, args.seconds, 80 + i)
         finally:
             m.close()
         step_ms = 1000 * s['wall_seconds'] / s['steps']
         rows.append({'delay': d, 'rtt': rtt, 'rtf': s['real_time_factor'], 'step_ms': step_ms,
                      'lost': len(s['walkers_lost'])})
-        print(f"one-way delay {d:4.1f} ms (ping {rtt:5.2f} ms): {s['real_time_factor']:5.2f}x "
+        print(f"one-way delay {d:4.1f} ms (UDP echo {rtt:5.2f} ms): {s['real_time_factor']:5.2f}x "
               f"real time, {step_ms:5.2f} ms a 10 ms step, {rows[-1]['lost']} lost", flush=True)
     t0 = rows[0]['step_ms'] if rows and rows[0]['delay'] == 0 else None
     lines = [
@@ -198,7 +226,7 @@ def main():
         f'20 oscillator walkers, one host on each side, {args.seconds:g} simulated s, '
         'h = 10 ms, DDS over UDP. Each step waits for the remote host: the bound is '
         'RTF <= h / (t0 + 2 d), t0 the step without delay.', '',
-        '| one-way delay ms | ping round trip ms | real-time factor | wall ms per step '
+        '| one-way delay ms | UDP round trip ms | real-time factor | wall ms per step '
         '| bound h / (t0 + 2d) | lost |',
         '|---|---|---|---|---|---|']
     for r in rows:

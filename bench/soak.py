@@ -108,7 +108,9 @@ def main():
     stepping = [s for s in samples if s[0] > summary['startup_seconds']]
     warm = [s for s in stepping if s[0] >= stepping[0][0] + 0.1 * (stepping[-1][0]
                                                                   - stepping[0][0])]
-    first, last = warm[0][1], warm[-1][1]
+    first = warm[0][1]
+    # the last sample of the whole run (before any process began to leave)
+    last = next(rss for _, rss in reversed(warm) if set(first) <= set(rss))
     growth = {k: (last[k] - first[k]) / first[k] for k in first if k in last}
     worst = max(growth, key=lambda k: growth[k])
     complete = len(run.t) == steps
