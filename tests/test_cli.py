@@ -264,3 +264,13 @@ def test_figure_equilibrium_finds_no_swaying_equilibrium_and_says_why(tmp_path):
     assert (tmp_path / 'figure_equilibrium.png').stat().st_size > 10_000
     rows = (tmp_path / 'figure_equilibrium.csv').read_text().splitlines()
     assert len(rows) == 1 + 20 + 17 * 13          # equilibria + moving-deck atlas points
+
+
+def test_every_figure_sweep_can_be_asked_for_by_name():
+    from crowdbridge_bringup import cli, equilibrium_figures, reoptimise_figures, walker_figures
+    from pedestrian_node.gait import figures
+    names = {**figures.FIGURES, **walker_figures.FIGURES, **equilibrium_figures.FIGURES,
+             **reoptimise_figures.FIGURES}
+    parser = cli.build_parser()
+    for name in names:
+        assert parser.parse_args(['figure', name]).name == name

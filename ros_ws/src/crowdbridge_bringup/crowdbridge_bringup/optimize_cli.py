@@ -65,7 +65,7 @@ def add_parsers(sub, float_type):
                                         "a figure of the biped walkers (envelope, crowds)")
     fig.add_argument('name', choices=['2a', '3ab', '3cd', 's1', 's4', 's6', 's7', 'envelope',
                                       'crowds', 'equilibrium', 'defectors',
-                                      'onset_reoptimise'])
+                                      'onset_reoptimise', 'onset_seeds'])
     fig.add_argument('--out', type=Path, default=Path('runs/figures'))
     fig.add_argument('--replot', action='store_true',
                      help='redraw the PNG from an earlier run\'s CSV in --out, without sweeping')
