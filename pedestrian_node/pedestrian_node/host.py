@@ -4,8 +4,8 @@ Each walker is its own lean node (``/crowd/ped_0000`` ...) that declares its
 own parameters, their values from its section of the ``--params-file`` of the
 process, handed to it as a component container hands them to its components
 (:class:`~crowdbridge_protocol.node_parameters.ParameterFiles`: rcl would
-copy the whole file for every node).  The host node (``/crowd/host_000``) gathers them into one array-based
-:class:`~pedestrian_node.models.CrowdModel` inside a
+copy the whole file for every node).  The host node (``/crowd/host_000``)
+gathers them into one array-based :class:`~pedestrian_node.models.CrowdModel` inside a
 :class:`~pedestrian_node.crowd_host.CrowdHost` (the step itself), and moves
 bytes: each deck state on ``/bridge/deck`` in, one batched
 ``sensor_msgs/JointState`` on ``/crowd/foot_forces`` out, carrying every
