@@ -253,3 +253,18 @@ def test_the_seed_spread_of_the_swaying_crowds_is_reported_per_case(tmp_path):
     assert first.startswith(f'{rf.SEED_CASES[0][0]}, N = {rf.SEED_CASES[0][1]}, 1x')
     assert 'deck 10, 20, 30 mm (mean 20, spread 20), fallen [0, 1, 2]' in first
     assert 'deck 60, 70, 80 mm (mean 70' in out['findings'][1]
+
+
+def test_a_defector_falls_back_on_its_own_free_gait_not_the_crowds():
+    """Where no deck gait is cheaper a defector walks its free gait (the planar optimum)."""
+    from pedestrian_node.models.biped import BipedCrowd
+    walkers = {'mass': np.full(2, 70.0), 'leg_length': np.full(2, LEG),
+               'speed': np.zeros(2), 'initial_phase': np.zeros(2),
+               'first_side': ['left'] * 2, 'gait': ['bridge_n1000_d0.4', 'planar'],
+               'balance': ['deck'] * 2, 'gait_mode': ['reoptimise'] * 2}
+    crowd = BipedCrowd(walkers, 2 * math.pi * 1.03, None)
+    free = crowd.reoptimiser.free
+    assert crowd.crowd.controllers[crowd.crowd.gait_index[0]].gait.kind == 'bridge'
+    assert [c.gait.kind for c in free] == ['treadmill', 'treadmill']    # planar, on the sway
+    planar = library.load('planar').summary['cost_of_transport']
+    assert crowd.reoptimiser.free_cost == pytest.approx([planar, planar])

@@ -75,6 +75,10 @@ def at_speed(gait: str, speed: float):
     return _SOLUTIONS[key]
 
 
+#: the free gait of a walker: the fixed-ground optimum (at its own speed, for one that has one)
+FREE_GAIT = 'planar'
+
+
 def controller(gait: str, sway: float | None = None,
                speed: float | None = None) -> design.Controller:
     """The nominal gait ``gait`` (library name or gait file) and its feedback, built once.
@@ -206,8 +210,16 @@ class BipedCrowd(CrowdModel):
         if (speed > 0).any():
             from ..gait.atlas import SPEEDS_PATH
             speeds_atlas = Atlas.load(SPEEDS_PATH)
+        # what a re-optimiser returns to where no deck gait is cheaper: its free gait, the
+        # fixed-ground optimum for its body; for one that started in step with a crowd, not
+        # the crowd's gait (its deck motion is gone once the walkers choose for themselves)
+        free = []
+        for g, w, v in keys:
+            first = controller(g, w or None, v or None)
+            free.append(controller(FREE_GAIT, w or None, v or None)
+                        if first.gait.kind == 'bridge' else first)
         self.reoptimiser = Reoptimiser(self.crowd, idx, self.leg, atlas, resolver,
-                                       speed=speed, speeds_atlas=speeds_atlas)
+                                       speed=speed, speeds_atlas=speeds_atlas, free=free)
         self.estimator = None
         self.next_decision = 0.0
 

@@ -13,16 +13,19 @@ knows nothing of the crowd's size.  Every :data:`DECIDE_EVERY_S` it chooses
   stride locked to the deck's period; for a walker with a speed of its own,
   the speeds atlas at that speed), reached by the phase adaptation of
   :meth:`.crowd.WalkerCrowd.capture_gait`; or
-- the gait it started with (its free gait, or the gait of the crowd in step
-  it walks with), where that is cheaper;
+- its free gait (the fixed-ground optimum for its body, with the feedback for
+  the deck's sway), where that is cheaper.  A walker that started in step with
+  a crowd, on the crowd's gait (a defector), returns to its free gait too,
+  not to the crowd's gait: the deck motion that gait was the optimum for is
+  gone once its walkers choose for themselves (returning to it, a crowd of
+  defectors fell at once);
 
 with a hysteresis of :data:`HYSTERESIS` in cost of transport, so that a walker
 does not flip between the two on noise, and a new treadmill gait only when
 the estimate has moved by more than :data:`RETARGET_AMPLITUDE` (or
 :data:`RETARGET_SHARE` of the amplitude) or :data:`RETARGET_FREQUENCY`.
-The cost of the first gait is its optimizer's figure (for a free gait: on
-still ground, though it walks on the sway; for a bridge gait: the
-cooperative optimum's).
+The cost of the free gait is its optimizer's figure (on still ground, though
+it walks on the sway).
 
 With a ``resolve_budget`` the host also solves each target's exact optimum
 beside the lockstep (:mod:`.resolver`) and moves its walkers onto it when it
@@ -95,7 +98,8 @@ class Reoptimiser:
     """The gait choice of a host's re-optimising walkers (indices ``walkers`` of the crowd)."""
 
     def __init__(self, crowd, walkers: np.ndarray, leg_length: np.ndarray, atlas: Atlas,
-                 resolver=None, speed: np.ndarray | None = None, speeds_atlas: Atlas | None = None):
+                 resolver=None, speed: np.ndarray | None = None, speeds_atlas: Atlas | None = None,
+                 free: list | None = None):
         self.crowd = crowd
         # walkers with a speed of their own (non-dim; 0: free) choose from the speeds atlas
         self.speed = (np.zeros(len(walkers)) if speed is None
@@ -108,9 +112,10 @@ class Reoptimiser:
         self.walkers = np.asarray(walkers, dtype=int)
         self.leg = np.asarray(leg_length, dtype=float)[self.walkers]
         self.atlas = atlas
-        # each walker's own first gait (its free gait, or the crowd's gait in step), and
-        # what it costs on its own deck (the optimizer's figure)
-        self.free = [crowd.controllers[crowd.gait_index[i]] for i in self.walkers]
+        # each walker's free gait (default: the gait it started with), and what it costs
+        # (the optimizer's figure)
+        self.free = (list(free) if free is not None
+                     else [crowd.controllers[crowd.gait_index[i]] for i in self.walkers])
         self.free_cost = np.array([c.gait.cost_of_transport for c in self.free])
         self.on_deck_gait = np.zeros(len(self.walkers), dtype=bool)
         self.target = np.full((len(self.walkers), 2), np.nan)   # (amplitude, frequency)
