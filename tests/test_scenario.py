@@ -24,6 +24,10 @@ def test_the_resolved_file_is_a_scenario_that_resolves_to_itself(tmp_path):
     assert again.resolved is not None and again.pedestrians == 12 and again.per_process == 5
     assert again.duration == 3.0 and again.model == 'oscillator'
     assert scenario.resolve(again, tmp_path / 'rec') == params
+    # the same file, to the byte (key order too: a re-run's scenario.yaml is compared as text)
+    rerun = tmp_path / 'again.yaml'
+    scenario.dump_params(scenario.resolve(again, tmp_path / 'rec'), rerun)
+    assert rerun.read_text() == path.read_text()
     # 12 walkers, 5 per host: the recorder waits for 3 hosts' writers
     assert params['/crowd_recorder']['ros__parameters']['expected_hosts'] == 3
     unrecorded = scenario.resolve(again, None)

@@ -636,9 +636,9 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
             'output': str(record_dir),
             'compression': str(before.get('compression', 'zstd')),
             'record_every': int(before.get('record_every', 1)),
+            'coupling_step': float(params['/bridge']['ros__parameters']['coupling_step']),
             'max_bag_size': int(before.get('max_bag_size', 0)),
             'max_bag_duration': float(before.get('max_bag_duration', 0.0)),
-            'coupling_step': float(params['/bridge']['ros__parameters']['coupling_step']),
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
                 params['/bridge']['ros__parameters'].get('foreign_walkers') or [])}}
