@@ -145,7 +145,8 @@ def speeds_atlas():
     return Atlas.load(SPEEDS_PATH)
 
 
-@pytest.mark.parametrize('amplitude, frequency, scale', [(0.045, 0.31, 1.03), (0.12, 0.37, 0.93)])
+@pytest.mark.parametrize('amplitude, frequency, scale', [(0.045, 0.31, 1.03), (0.12, 0.37, 0.93),
+                                                       (0.08, 0.29, 1.35)])
 def test_the_speeds_atlas_between_its_grid_points_is_the_exact_optimum(speeds_atlas, amplitude,
                                                                        frequency, scale):
     looked_up = speeds_atlas.gait(amplitude, frequency, scale)
@@ -175,4 +176,4 @@ def test_the_atlases_want_the_right_coordinates(atlas, speeds_atlas):
     with pytest.raises(GaitError, match='takes no speed'):
         atlas.gait(0.05, 0.3, 1.0)
     with pytest.raises(GaitError, match='outside the atlas'):
-        speeds_atlas.gait(0.05, 0.3, 1.4)
+        speeds_atlas.gait(0.05, 0.3, 1.6)

@@ -39,7 +39,7 @@ AMPLITUDES = (0.0, 0.005, 0.01, 0.015, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.085
               0.15, 0.2, 0.25, 0.3, 0.35)
 STRIDE_FREQUENCIES = tuple(round(0.22 + 0.02 * i, 2) for i in range(13))   # 0.22 .. 0.46
 #: the speeds atlas (walkers with a speed of their own): speed / free speed on fixed ground
-SPEED_SCALES = (0.9, 0.95, 1.0, 1.05, 1.1)
+SPEED_SCALES = (0.9, 0.95, 1.0, 1.05, 1.1, 1.2, 1.3, 1.4, 1.5)
 SPEEDS_PATH = Path(__file__).parent / 'gaits' / 'atlas_treadmill_speeds.json'
 #: summary numbers kept per point (and interpolated)
 NUMBERS = ('cost_of_transport', 'speed', 'stride_length', 'step_width', 'platform_amplitude',

@@ -34,7 +34,7 @@ def add_parsers(sub, float_type):
                      help='equilibrium: the gait atlas (default: the shipped one)')
     opt.add_argument('--speeds', action='store_true',
                      help='atlas: build the speeds atlas (walkers with a speed of their own: '
-                          'speed 0.9-1.1 x the free speed) instead of the free-speed one')
+                          'speed 0.9-1.5 x the free speed) instead of the free-speed one')
     opt.add_argument('--speed', type=float_type, help='fixed forward speed (free if omitted)')
     opt.add_argument('--stride-frequency', type=float_type,
                      help='fixed stride frequency (on the treadmill: the platform frequency)')
