@@ -114,3 +114,17 @@ def test_a_run_through_its_own_discovery_server(domain, tmp_path):
     assert 'start-up:' in r.stdout
     summary = json.loads((tmp_path / 'rec' / 'run_summary.json').read_text())
     assert summary['startup_seconds'] >= summary['discovery_seconds'] > 0
+
+
+def test_a_missing_discovery_server_is_named_with_where_it_comes_from(tmp_path, monkeypatch):
+    import sys
+
+    import pytest
+
+    from crowdbridge_bringup import launcher
+    monkeypatch.setattr(sys, 'executable', str(tmp_path / 'python3'))
+    monkeypatch.setenv('PATH', str(tmp_path))
+    with pytest.raises(launcher.LaunchError, match='cannot find fast-discovery-server.*wheel'):
+        launcher.find_discovery_server()
+    with pytest.raises(ValueError, match='discovery must be one of simple, server'):
+        launcher.Run(None, None, discovery='multicast')

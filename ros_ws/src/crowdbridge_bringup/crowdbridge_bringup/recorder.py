@@ -33,6 +33,7 @@ from io import BytesIO
 from pathlib import Path
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -93,7 +94,6 @@ def bag_file(directory: Path, index: int = 0) -> Path:
 
 def bag_files(directory: Path) -> list[Path]:
     """Every MCAP file of a recording, in order: those its metadata.yaml lists."""
-    import yaml
     meta = directory / 'metadata.yaml'
     if not meta.exists():
         return [bag_file(directory)]
@@ -198,7 +198,6 @@ class Rosbag2Writer(Writer):
         f['count'] += 1
 
     def _split(self) -> None:
-        import yaml
         old = self.storage
         done = {**self._file, 'path': old.path.name}
         # the file's own rosbag2 metadata record: itself alone
@@ -219,7 +218,6 @@ class Rosbag2Writer(Writer):
         if not self.files:
             return
         # rosbags wrote the metadata of the last file alone: list every file
-        import yaml
         files = self.files + [{**self._file, 'path': last}]
         doc = yaml.safe_load(self.metapath.read_text())
         info = doc['rosbag2_bagfile_information']
