@@ -5,13 +5,15 @@ from collections import defaultdict
 
 import numpy as np
 import pytest
+from test_walker import crowd as biped_crowd
+from test_walker import walk
 
 from crowdbridge_bringup import reference, scenario
 from crowdbridge_bringup.cli import SCENARIOS
 from pedestrian_node.gait import library
 from pedestrian_node.gait.atlas import Atlas
 from pedestrian_node.gait.units import G
-from pedestrian_node.walker.reoptimise import DeckEstimator
+from pedestrian_node.walker.reoptimise import RETRY_AFTER_S, DeckEstimator
 
 LEG = 0.95
 TIME_UNIT = math.sqrt(LEG / G)
@@ -154,6 +156,33 @@ def test_defectors_from_the_lumped_optimum_walk_its_best_response():
     assert defectors < in_step - 0.02
 
 
+@pytest.mark.slow
+def test_a_crowd_in_step_that_all_re_optimises_stays_up_and_stills_the_deck():
+    """All 1000 of the lumped crowd (0.4x) re-optimise: the sway dies, nobody falls.
+
+    They damp the deck they lock to (every treadmill optimum takes energy from
+    it), follow its amplitude down, and once they cannot hold a gait's phase
+    go back to their free gait: the only individual equilibrium is the still
+    deck (findings §5).  Before the amplitude tracking all 1000 fell at 9 s.
+    """
+    s = scenario.load(SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=1000, duration=70.0, seed=3, deck={'damping_scale': 0.4},
+        walkers={'gait': 'bridge_n1000_d0.4', 'mass': 70.0, 'leg_length': LEG,
+                 'gait_mode': 'reoptimise'})
+    run = reference.run(s)
+    assert run.falls == []
+    t, y = run.deck[:, 0], run.deck[:, 1]
+    first, last = np.ptp(y[t < 5.0]) / 2, np.ptp(y[t > 60.0]) / 2
+    assert first > 0.25 and last < 0.1 * first
+    to = {}
+    for _, name, kind, *_ in run.switches:
+        to.setdefault(name, []).append(kind)
+    assert len(to) == 1000 and all('free' in v and 'deck' in v for v in to.values())
+    planar = library.load('planar').summary['cost_of_transport']
+    late = [row[3] for tt, _, row in run.strides if tt > 60.0]
+    assert np.mean(late) == pytest.approx(planar, rel=0.005)
+
+
 def failing_solve(key, atlas_path=''):
     raise RuntimeError(f'no optimum at {key} (a test)')
 
@@ -268,3 +297,61 @@ def test_a_defector_falls_back_on_its_own_free_gait_not_the_crowds():
     assert [c.gait.kind for c in free] == ['treadmill', 'treadmill']    # planar, on the sway
     planar = library.load('planar').summary['cost_of_transport']
     assert crowd.reoptimiser.free_cost == pytest.approx([planar, planar])
+
+
+
+class Sway:
+    """A prescribed deck: ``A(t) sin(w t + phi(t))`` (m), its amplitude and phase set piecewise."""
+
+    def __init__(self, hz, amplitude, phase=lambda t: 0.0):
+        self.w, self.amplitude, self.phase = 2 * math.pi * hz, amplitude, phase
+
+    def state(self, t, dt=1e-4):
+        y = [self.amplitude(t + d) * math.sin(self.w * (t + d) + self.phase(t + d))
+             for d in (-dt, 0.0, dt)]
+        return y[1], (y[2] - y[0]) / (2 * dt), (y[2] - 2 * y[1] + y[0]) / dt ** 2
+
+
+def walk_reoptimising(n, seconds, deck):
+    """``n`` re-optimising walkers (70 kg, 0.95 m) on ``deck``: falls, (t, walker, to, a, f)."""
+    c = biped_crowd(n, mode='reoptimise', sway=deck.w)
+    switches = []
+    step = c.step
+
+    def recording_step(sample, h, active):
+        reply = step(sample, h, active)
+        switches.extend((sample.t_ns * 1e-9, *sw) for sw in reply.switches)
+        return reply
+    c.step = recording_step
+    _, falls = walk(c, seconds, deck)
+    return c, falls, switches
+
+
+def test_a_walker_locked_to_a_decaying_deck_follows_its_amplitude_down():
+    """At its push-offs the walker takes the atlas gait of the amplitude it feels now."""
+    decay = Sway(1.0, lambda t: 0.095 * (1.0 if t < 20 else math.exp(-0.06 * (t - 20))))
+    c, falls, switches = walk_reoptimising(3, 50.0, decay)
+    assert falls == []
+    tracked = [(t, a) for t, _, to, a, _ in switches if to == 'deck' and t > 21.0]
+    assert len(tracked) > 3 * 20                 # ~one grid step a stride, each walker
+    for t, a in tracked:                         # the amplitude felt at that push-off
+        assert a == pytest.approx(decay.amplitude(t) / LEG, abs=0.005), t
+    captures = sum(1 for t, _, to, *_ in switches if to == 'deck' and t <= 21.0)
+    assert c.reoptimiser.tracked == len(tracked) + captures - 3
+    assert min(a for _, a in tracked) < 0.03 < 0.1 - 0.03 < max(a for _, a in tracked)
+
+
+def test_a_walker_that_loses_its_gaits_phase_returns_to_its_free_gait_and_tries_again():
+    """The deck's phase runs 1.5 rad ahead in 1 s (a 24 % faster sway, beyond what the
+    step time follows): beyond GIVE_UP_PHASE, the free gait; a deck gait again 10 s on."""
+    def ramp(t):
+        return 0.75 * (1 - math.cos(math.pi * min(max(t - 25.0, 0.0), 1.0)))
+    c, falls, switches = walk_reoptimising(3, 60.0, Sway(1.0, lambda t: 0.06, phase=ramp))
+    assert falls == []
+    for walker in range(3):
+        mine = [(t, to) for t, i, to, *_ in switches if i == walker]
+        left = [t for t, to in mine if to == 'free']
+        assert len(left) >= 1 and 25.0 < left[0] < 27.0, mine    # within a stride or two
+        again = [t for t, to in mine if to == 'deck' and t > left[0]]
+        assert again and again[0] >= left[0] + RETRY_AFTER_S - 1.0, mine
+    assert c.reoptimiser.gave_up >= 3

@@ -242,14 +242,18 @@ class BipedCrowd(CrowdModel):
                           switches=switches, resolves=resolves)
 
     def _reoptimise(self, deck: DeckSample, h: float):
-        """The re-optimising walkers' deck history, and their choice every so often."""
+        """The re-optimising walkers' deck history, and their choice every so often.
+
+        Returns the gait switches begun in this step: at the push-offs (amplitude
+        tracking, giving up a gait) and, every ``DECIDE_EVERY_S``, the choices.
+        """
         from ..walker.reoptimise import DECIDE_EVERY_S, DeckEstimator
         if self.estimator is None:
             self.estimator = DeckEstimator(h=h)
         t = deck.t_ns * 1e-9
         self.estimator.add(t, deck.position)
         if t + 1e-9 < self.next_decision:
-            return []
+            return self.reoptimiser.take_switches()
         self.next_decision = t + DECIDE_EVERY_S
         return self.reoptimiser.decide(self.estimator.estimate(), t)
 

@@ -115,6 +115,9 @@ class WalkerCrowd:
         self.capture = np.full(n, -1)               # a gait to switch to once in phase (below)
         self.entrained = np.zeros(n, dtype=bool)    # on a deck-locked gait: holding the phase
         self.hunted = np.zeros(n, dtype=int)        # steps spent hunting for the phase
+        #: run at the push-off of walkers ``ev``, before their controller acts (a
+        #: re-optimiser follows the deck's amplitude there): ``at_push_off(ev)``
+        self.at_push_off = None
         self.first_side = np.where(np.asarray(first_side) < 0, -1.0, 1.0)
         self.initial_phase = np.mod(np.asarray(initial_phase, dtype=float), 2 * math.pi)
         self.s = np.zeros((NX, n))
@@ -199,6 +202,21 @@ class WalkerCrowd:
         self.capture[idx] = -1
         self.entrained[idx] = False
         self.switch(idx, controller)
+
+    def deck_phase_error(self, idx):
+        """Deck phase error (rad) of walkers ``idx`` on deck-locked gaits against their gait."""
+        idx = np.atleast_1d(idx)
+        return self._phase_error(idx, self.gait_index[idx])[0]
+
+    def deck_amplitude(self, idx):
+        """The deck's sway amplitude as walkers ``idx`` feel it now: ``|(zp, zp'/w)|``.
+
+        ``w`` is the deck frequency of each walker's (deck-locked) gait; exact for
+        a deck swaying as a sine at that frequency, without any history.
+        """
+        idx = np.atleast_1d(idx)
+        omega = np.sqrt([self.controllers[g].gait.platform[0] for g in self.gait_index[idx]])
+        return np.hypot(self.s[ZP, idx], self.s[ZPD, idx] / omega)
 
     def _phase_error(self, ev, gaits):
         """Deck phase error of walkers ``ev`` against the gaits ``gaits`` (indices), and w."""
@@ -387,6 +405,8 @@ class WalkerCrowd:
         """Controller, push-off, foot placement, heel-strike for walkers ``ev``."""
         s = self.s
         falls = []
+        if self.at_push_off is not None:
+            self.at_push_off(ev)
         retimed, next_step_time = self._retime(ev)
         switching = ev[self.pending_gait[ev] >= 0]
         if switching.size:

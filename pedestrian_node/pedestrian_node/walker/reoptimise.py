@@ -44,6 +44,7 @@ import numpy as np
 
 from ..gait.atlas import Atlas
 from ..gait.units import G
+from .crowd import CAPTURE_WINDOW
 
 WINDOW_S = 8.0            # s of deck history a walker weighs
 DECIDE_EVERY_S = 1.0      # s between two choices
@@ -53,6 +54,10 @@ RETARGET_AMPLITUDE = 0.005   # leg lengths, or
 RETARGET_SHARE = 0.1         # this share of the amplitude, whichever is more
 RETARGET_FREQUENCY = 0.005   # non-dimensional stride frequency
 GRID = 0.0025             # targets are taken on this grid (shared gaits between walkers)
+#: a walker locked to a deck gait follows the deck's amplitude at each push-off
+TRACK_AMPLITUDE = GRID    # leg lengths: it moves to the gait of the amplitude it feels by this
+GIVE_UP_PHASE = 0.6       # rad: beyond this phase error it cannot hold its gait, and leaves it
+RETRY_AFTER_S = 10.0      # s before a walker that left a deck gait tries one again
 
 
 @dataclass(frozen=True)
@@ -123,6 +128,15 @@ class Reoptimiser:
         self._controllers: dict = {}
         self.switches = 0
         self.outside_atlas = 0
+        self.tracked = 0               # amplitude steps taken at push-off
+        self.gave_up = 0               # deck gaits left because their phase could not be held
+        self.retry_at = np.zeros(len(self.walkers))    # s: no deck gait before then
+        self.held = np.zeros(len(self.walkers), dtype=bool)   # has had its gait's phase
+        self.now = 0.0                 # s: the time of the last decision
+        self._taken: list = []         # switches made at push-offs since the last take
+        self._mine = np.full(crowd.n, -1)
+        self._mine[self.walkers] = np.arange(len(self.walkers))
+        crowd.at_push_off = self.at_push_off
 
     def controller(self, amplitude: float, frequency: float, speed_scale=None):
         key = (round(amplitude / GRID) * GRID, round(frequency / GRID) * GRID)
@@ -148,6 +162,73 @@ class Reoptimiser:
                     self.crowd.capture_gait(self.walkers[k], ctl)
                     out.append((int(self.walkers[k]), 'exact', key[0], key[1]))
         return out
+
+    def at_push_off(self, ev: np.ndarray) -> None:
+        """Walkers ``ev`` of the crowd at a push-off: follow the deck's amplitude, or give up.
+
+        **Amplitude tracking.**  A walker locked to a deck gait (entrained, not
+        hunting) compares the amplitude it feels now
+        (:meth:`.crowd.WalkerCrowd.deck_amplitude`) with its gait's; once they
+        differ by :data:`TRACK_AMPLITUDE` it takes the atlas gait of the
+        amplitude it feels (at its gait's frequency) at this push-off.  A gait's
+        feedback treats the deck as an oscillator that keeps its amplitude;
+        a deck that the crowd itself damps (every treadmill optimum takes energy
+        from the deck, findings §4) loses a third of its sway in 10 s, and a
+        walker left on the gait of the old amplitude falls.
+        **Giving up.**  A walker that has had its gait's phase (within
+        :data:`.crowd.CAPTURE_WINDOW`) and whose deck phase error then exceeds
+        :data:`GIVE_UP_PHASE` cannot hold that phase: a crowd that drives the
+        deck takes the deck's phase with it.  (One still sliding into phase
+        after a forced switch is left to the entrainment law.)  It returns to its free gait
+        (whose feedback knows the deck sways) and tries no deck gait for
+        :data:`RETRY_AFTER_S`.
+        """
+        k = self._mine[ev]
+        ev, k = ev[k >= 0], k[k >= 0]
+        c = self.crowd
+        locked = self.on_deck_gait[k] & c.entrained[ev] & (c.capture[ev] < 0)
+        ev, k = ev[locked], k[locked]
+        if not ev.size:
+            return
+        err = np.abs(c.deck_phase_error(ev))
+        self.held[k] |= err < CAPTURE_WINDOW
+        lost = self.held[k] & (err > GIVE_UP_PHASE)
+        for i, j in zip(ev[lost], k[lost], strict=True):
+            self._taken.append(self._leave(i, j))
+            self.retry_at[j] = self.now + RETRY_AFTER_S
+            self.gave_up += 1
+        ev, k = ev[~lost], k[~lost]
+        if not ev.size:
+            return
+        felt = np.clip(c.deck_amplitude(ev), MIN_AMPLITUDE, self.atlas.amplitudes[-1])
+        for i, j, a in zip(ev, k, felt, strict=True):
+            if abs(a - self.target[j, 0]) < TRACK_AMPLITUDE:
+                continue
+            scale = self.keys[j][2] if len(self.keys[j]) > 2 else None
+            ctl, key = self.controller(a, self.target[j, 1], scale)
+            if key == self.keys[j]:
+                continue
+            c.switch(i, ctl)
+            self.target[j] = key[:2]
+            self.keys[j] = key
+            self.tracked += 1
+            self._taken.append((int(i), 'exact' if key in self._exact else 'deck',
+                                key[0], key[1]))
+
+    def take_switches(self) -> list[tuple[int, str, float, float]]:
+        """The switches made at push-offs since the last call (walker, to, a, f)."""
+        out, self._taken = self._taken, []
+        self.switches += len(out)
+        return out
+
+    def _leave(self, i: int, k: int) -> tuple[int, str, float, float]:
+        """Walker ``i`` (``k``-th of this re-optimiser) returns to its free gait at once."""
+        self.crowd.release(i, self.free[k])
+        self.on_deck_gait[k] = False
+        self.held[k] = False
+        self.target[k] = np.nan
+        self.keys[k] = None
+        return (int(i), 'free', 0.0, 0.0)
 
     def decide(self, estimate: DeckEstimate, t: float = 0.0) -> list[tuple[int, str, float, float]]:
         """Each walker's choice for ``estimate``; returns the switches begun: (walker, to, a, f).
@@ -180,26 +261,36 @@ class Reoptimiser:
             own[m] = self.speeds_atlas.number('cost_of_transport', a[m], f[m], scale[m])
         better = own < self.free_cost - HYSTERESIS
         worse = own > self.free_cost + HYSTERESIS
-        out = []
+        self.now = t
+        taken, out = self.take_switches(), []
+        # a walker locked to a deck gait follows the amplitude itself, at its push-offs
+        # (at_push_off): here only its frequency is retargeted
+        c = self.crowd
+        tracking = self.on_deck_gait & c.entrained[self.walkers] & (c.capture[self.walkers] < 0)
         for k in np.flatnonzero(live):
             i = self.walkers[k]
+            amplitude = a[k]
             if self.on_deck_gait[k]:
                 if worse[k] or not ok[k]:
-                    self.crowd.release(i, self.free[k])
-                    self.on_deck_gait[k] = False
-                    self.target[k] = np.nan
-                    self.keys[k] = None
-                    out.append((int(i), 'free', 0.0, 0.0))
+                    out.append(self._leave(i, k))
                     continue
-                moved = (abs(a[k] - self.target[k, 0]) > max(RETARGET_AMPLITUDE,
-                                                            RETARGET_SHARE * a[k])
-                         or abs(f[k] - self.target[k, 1]) > RETARGET_FREQUENCY)
+                if tracking[k]:
+                    amplitude = self.target[k, 0]
+                    moved = abs(f[k] - self.target[k, 1]) > RETARGET_FREQUENCY
+                else:
+                    moved = (abs(a[k] - self.target[k, 0]) > max(RETARGET_AMPLITUDE,
+                                                                 RETARGET_SHARE * a[k])
+                             or abs(f[k] - self.target[k, 1]) > RETARGET_FREQUENCY)
                 if not moved:
                     continue
-            elif not better[k]:
+            elif not better[k] or t < self.retry_at[k]:
                 continue
-            ctl, key = self.controller(a[k], f[k], scale[k] if fixed[k] else None)
-            self.crowd.capture_gait(i, ctl)
+            ctl, key = self.controller(amplitude, f[k], scale[k] if fixed[k] else None)
+            if tracking[k]:
+                self.crowd.switch(i, ctl)       # still locked: the neighbouring frequency
+            else:
+                self.crowd.capture_gait(i, ctl)
+                self.held[k] = False
             self.on_deck_gait[k] = True
             self.target[k] = key[:2]
             self.keys[k] = key
@@ -209,5 +300,5 @@ class Reoptimiser:
         if self.resolver is not None:
             out += self._exact_answers(t)
         self.switches += len(out)
-        return out
+        return taken + out
 

@@ -21,7 +21,7 @@ COT = topics.STRIDE_FIELDS.index('cost_of_transport')
 SHARES = (0.0, 0.01, 0.1, 0.5, 1.0)
 DEFECTOR_SECONDS = 200.0
 WINDOWS = (0, 5, 10, 15, 20, 30, 40, 60, 80, 100, 125, 150, 175, 200)
-ONSET_SIZES = (50, 150, 300, 1000, 3000)
+ONSET_SIZES = (50, 150, 300, 1000, 1500, 2000, 3000)
 ONSET_SECONDS = 200.0
 #: the crowds that sway, again with other seeds (another draw of bodies and phases)
 SEED_CASES = tuple([('reoptimise_heterogeneous', n) for n in (1000, 3000)]
