@@ -74,3 +74,23 @@ def test_amplitude_and_phase_invert_a_harmonic_motion():
     amp, ph = amplitude_and_phase(a * math.sin(psi), a * w * math.cos(psi), w)
     assert amp == pytest.approx(a, rel=1e-12)
     assert ph == pytest.approx(psi, rel=1e-12)
+
+
+def test_the_crowds_forces_and_work_are_recovered_from_the_deck_states():
+    """Forces inverted from consecutive states; their work is the deck's energy balance."""
+    rng = np.random.default_rng(5)
+    n, h = 4000, 0.01
+    forces = 2000.0 * np.sin(2 * math.pi * 1.0 * h * np.arange(n)) + rng.normal(0, 500.0, n)
+    for deck in (DeckParameters(1.13e5, 0.0, 4.73e6), DeckParameters(1.13e5, 1.1e4, 4.73e6)):
+        integ = DeckIntegrator(deck, h)
+        y, v = np.zeros(n + 1), np.zeros(n + 1)
+        y[0] = 0.01
+        for k in range(n):
+            y[k + 1], v[k + 1] = integ.advance(y[k], v[k], forces[k])
+        np.testing.assert_allclose(integ.forces(y, v), forces, rtol=0, atol=1e-6)
+        work = integ.crowd_work(y, v)
+        energy = 0.5 * deck.mass * v ** 2 + 0.5 * deck.stiffness * y ** 2
+        dissipated = deck.damping * np.sum((v[:-1] ** 2 + v[1:] ** 2) / 2) * h   # trapezoid
+        balance = energy[-1] - energy[0] + dissipated
+        assert work.sum() == pytest.approx(balance, rel=1e-9 if deck.damping == 0 else 1e-3)
+        assert abs(balance) > 100.0                          # J: a balance worth checking

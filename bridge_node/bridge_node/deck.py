@@ -90,6 +90,29 @@ class DeckIntegrator:
         return (phi[0, 0] * position + phi[0, 1] * velocity + gamma[0] * force,
                 phi[1, 0] * position + phi[1, 1] * velocity + gamma[1] * force)
 
+    def forces(self, position, velocity) -> np.ndarray:
+        """The constant force of each step that took the states ``k`` to ``k + 1`` (arrays).
+
+        The inverse of :meth:`advance`, from the velocity row (the better
+        conditioned one: ``Gamma_v ~ h / M``).  Valid for a deck the forces move
+        (not a prescribed motion).
+        """
+        y, v = np.asarray(position, dtype=float), np.asarray(velocity, dtype=float)
+        phi, gamma = self.phi, self.gamma
+        return (v[1:] - phi[1, 0] * y[:-1] - phi[1, 1] * v[:-1]) / gamma[1]
+
+    def crowd_work(self, position, velocity) -> np.ndarray:
+        """The work (J) the pedestrians' forces did on the deck in each step, from its states.
+
+        Exact for the zero-order hold: over a step the force is constant, so
+        its work is ``F_k (y_{k+1} - y_k)``.  Positive: the crowd feeds the
+        deck's sway; negative: it takes energy from it.  The deck's energy
+        balance: the sum over steps is the change of ``M v^2/2 + K y^2/2``
+        plus what the damping dissipated (tested).
+        """
+        y = np.asarray(position, dtype=float)
+        return self.forces(y, velocity) * np.diff(y)
+
     def acceleration(self, position: float, velocity: float, force: float) -> float:
         """Deck acceleration from the equation of motion."""
         p = self.params

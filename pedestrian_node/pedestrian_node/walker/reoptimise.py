@@ -27,6 +27,10 @@ the estimate has moved by more than :data:`RETARGET_AMPLITUDE` (or
 The cost of the free gait is its optimizer's figure (on still ground, though
 it walks on the sway).
 
+Between two choices, at its push-offs (:meth:`Reoptimiser.at_push_off`), a
+walker locked to a deck gait follows the deck's amplitude as it feels it
+then, and leaves a gait whose phase it cannot hold for its free gait.
+
 With a ``resolve_budget`` the host also solves each target's exact optimum
 beside the lockstep (:mod:`.resolver`) and moves its walkers onto it when it
 is back.

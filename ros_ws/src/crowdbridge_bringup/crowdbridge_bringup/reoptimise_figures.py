@@ -112,16 +112,37 @@ def onset_run(case) -> dict:
     t, y = result.deck[:, 0], result.deck[:, 1]
     steady = t >= t[-1] - 0.25 * ONSET_SECONDS
     late = [row[COT] for tt, _, row in result.strides if tt >= t[-1] - 0.25 * ONSET_SECONDS]
+    work = deck_work(s, result, steady)
     return {'protocol': protocol, 'pedestrians': n, 'damping_scale': damping, 'seed': seed,
             'duration_s': float(t[-1] + 0.01),
             'deck_amplitude_m': float(np.ptp(y[steady]) / 2),
             'deck_peak_m': float(np.abs(y).max()),
             'order_parameter': float(np.nanmean(result.order[steady])),
             'cost_of_transport': float(np.mean(late)) if late else math.nan,
+            **work,
             'walkers_fallen': len(result.falls),
             'gait_switches': len(result.switches),
             'walkers_on_deck_gaits': len({name for _, name, to, *_ in result.switches
                                           if to == 'deck'})}
+
+
+def deck_work(s, result, window) -> dict:
+    """The crowd's work on the deck over the steps in ``window``: per walker-stride and power.
+
+    From the deck states alone (:meth:`bridge_node.deck.DeckIntegrator.crowd_work`,
+    exact for the co-simulation's zero-order hold): positive, the walkers
+    feed the sway; negative, they take energy from it.
+    """
+    from bridge_node.deck import DeckIntegrator
+    integ = DeckIntegrator(s.deck_parameters(), s.coupling_step)
+    per_step = integ.crowd_work(result.deck[:, 1], result.deck[:, 2])
+    inside = window[:-1] & window[1:]
+    joules = float(per_step[inside].sum())
+    t = result.deck[:, 0]
+    t0, t1 = float(t[:-1][inside].min()), float(t[:-1][inside].max()) + s.coupling_step
+    strides = sum(1 for tt, *_ in result.strides if t0 <= tt < t1)
+    return {'deck_work_per_stride_j': joules / strides if strides else math.nan,
+            'deck_power_per_walker_w': joules / (t1 - t0) / s.pedestrians}
 
 
 def onset(pool=None, progress=None) -> list[dict]:
@@ -204,19 +225,23 @@ def _plot_defectors(plt, rows, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+    def cost(value):
+        return '-' if math.isnan(float(value)) else f'{float(value):.4f}'
     findings = []
     for s in shares:
         r = steady[s]
+        first = float(r['first_fall_s'])
         findings.append(
             f'{s:.0%} re-optimising: deck {float(r["deck_amplitude_m"]) * 1e3:.0f} mm at '
-            f'{r["t_from_s"]}-{r["t_to_s"]} s, cost in step {float(r["cost_in_step"]):.4f}, '
-            f're-optimising {float(r["cost_reoptimising"]):.4f}, fallen '
-            f'{r["walkers_fallen_by_then"]} (first at {float(r["first_fall_s"]):.1f} s)')
+            f'{r["t_from_s"]}-{r["t_to_s"]} s, cost in step {cost(r["cost_in_step"])}, '
+            f're-optimising {cost(r["cost_reoptimising"])}, fallen '
+            f'{r["walkers_fallen_by_then"]}' + ('' if math.isnan(first)
+                                                 else f' (first at {first:.1f} s)'))
     return path, {'findings': findings}
 
 
 def _plot_onset(plt, rows, path):
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    fig, axes = plt.subplots(1, 4, figsize=(18, 4.2))
     styles = dict(zip(PROTOCOLS, ('o-', 's-', '^-', 'v-'), strict=True))
     for protocol in PROTOCOLS:
         for d, ls in ((1.0, '-'), (0.4, '--')):
@@ -230,14 +255,18 @@ def _plot_onset(plt, rows, path):
                          ms=4, label=f'{protocol}, {d:g}x')
             axes[1].plot(n, [float(r['order_parameter']) for r in rs], style, ms=4)
             axes[2].plot(n, [float(r['cost_of_transport']) for r in rs], style, ms=4)
+            axes[3].plot(n, [float(r['deck_work_per_stride_j']) for r in rs], style, ms=4)
     for ax, label in zip(axes, ('steady deck amplitude [mm] (start 10 mm)',
-                                'order parameter R', 'realised cost of transport'),
+                                'order parameter R', 'realised cost of transport',
+                                'deck work per walker-stride [J] (+ feeds the sway)'),
                          strict=True):
         ax.set_xscale('log')
         ax.set_xlabel('crowd size N (walker nodes)')
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].set_yscale('log')
+    axes[3].set_yscale('symlog', linthresh=1e-3)
+    axes[3].axhline(0, color='0.5', lw=0.8)
     axes[0].axhline(10, color='0.5', lw=0.8, ls=':')
     axes[0].legend(fontsize=6)
     fig.suptitle('Onset of sway with individual walkers: Millennium deck, 200 s')
@@ -247,6 +276,8 @@ def _plot_onset(plt, rows, path):
     findings = [f'{r["protocol"]}, N = {r["pedestrians"]}, {float(r["damping_scale"]):g}x: deck '
                 f'{float(r["deck_amplitude_m"]) * 1e3:.3g} mm (peak '
                 f'{float(r["deck_peak_m"]) * 1e3:.3g}), R {float(r["order_parameter"]):.2f}, '
-                f'cost {float(r["cost_of_transport"]):.4f}, fallen {r["walkers_fallen"]}, on deck '
+                f'cost {float(r["cost_of_transport"]):.4f}, deck work '
+                f'{float(r["deck_work_per_stride_j"]):.3g} J a walker-stride, '
+                f'fallen {r["walkers_fallen"]}, on deck '
                 f'gaits {r["walkers_on_deck_gaits"]}' for r in rows]
     return path, {'findings': findings}
