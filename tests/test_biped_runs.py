@@ -41,6 +41,9 @@ def test_a_thousand_walker_nodes_in_step_reproduce_the_lumped_optimum(domain, tm
                                                         rel=0.01)
     assert summary['cost_of_transport'] == pytest.approx(sol.summary['cost_of_transport'],
                                                          rel=0.01)
+    # the crowd's work on the deck, from the recorded deck states: the optimizer's (J)
+    work = sol.summary['deck_work_per_stride'] * 70.0 * 9.81 * 0.95
+    assert summary['deck_work_per_walker_stride_j'] == pytest.approx(work, rel=0.02)
     # ... and the in-process reference loop has the same deck, bit for bit
     s = scenario.load(sc).with_overrides(
         pedestrians=1000, duration=45.0, seed=3, deck={'damping_scale': 0.4},

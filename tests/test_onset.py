@@ -45,3 +45,17 @@ def test_onset_is_within_ten_percent_of_the_analytic_critical_crowd_size():
     # ... along the square-root law of the locking balance
     law = analysis.synchronised_amplitude(np.array(SIZES)[above], nc, 16.0, 0.63)
     assert np.allclose(amp[above], law, rtol=0.10), (amp[above], law)
+
+
+def test_the_crowds_work_is_taken_over_whole_sway_cycles():
+    t = 0.01 * np.arange(1000)
+    y = np.sin(2 * math.pi * 1.0 * t + 1.0)
+    cycles = analysis.whole_cycles(y, t >= 2.3)
+    ups = t[cycles][[0, -1]]
+    assert ups[0] > 2.3 and ups[-1] - ups[0] == pytest.approx(7.0, abs=0.011)  # 7 periods
+    assert analysis.whole_cycles(y, t >= 9.5).sum() == (t >= 9.5).sum()          # < 2 crossings
+    out = analysis.crowd_work_rate(np.ones(999), t, 0.01, t >= 5.0, 10, stride_times=[1.1])
+    assert out['crowd_power_on_deck_w'] == pytest.approx(100.0)     # 1 J a 10 ms step
+    assert out['deck_power_per_walker_w'] == pytest.approx(10.0)
+    assert out['deck_work_per_walker_stride_j'] == pytest.approx(11.0)
+    assert analysis.crowd_work_rate(np.ones(999), t, 0.01, t > 99.0, 10) == {}

@@ -124,3 +124,50 @@ def onset_crowd_size(crowd_sizes, amplitudes, order_parameters, synchronised: fl
     if slope <= 0:
         return float('nan')
     return float(-intercept / slope)
+
+
+def whole_cycles(y, window):
+    """``window`` trimmed to whole sway cycles of ``y``, upward zero crossing to crossing.
+
+    Unchanged if it holds fewer than two crossings.  Over whole cycles of a
+    steady sway the deck's energy is the same at both ends, so the crowd's
+    work there is what the damping took, not a phase of the cycle.
+    """
+    y = np.asarray(y, dtype=float)
+    idx = np.flatnonzero(window)
+    if idx.size < 2:
+        return window
+    seg = y[idx]
+    up = np.flatnonzero((seg[:-1] < 0.0) & (seg[1:] >= 0.0)) + 1
+    if up.size < 2:
+        return window
+    out = np.zeros_like(window, dtype=bool)
+    out[idx[up[0]]:idx[up[-1]] + 1] = True
+    return out
+
+
+def crowd_work_rate(work_per_step, t, h: float, window, walkers: int, stride_times=()):
+    """The crowd's work on the deck over ``window`` (samples): J, W, W per walker, J a stride.
+
+    ``work_per_step[k]``: the work of step ``k`` (from sample ``k`` to ``k + 1``,
+    :meth:`bridge_node.deck.DeckIntegrator.crowd_work`); give a window of whole
+    sway cycles (:func:`whole_cycles`).  Per walker-stride: the power per
+    walker times the mean stride time (``stride_times``, s), not work over a
+    count of strides (a crowd in step ends its strides together, and a window
+    holds a whole number of them).  {} if the window is empty.
+    """
+    work_per_step = np.asarray(work_per_step, dtype=float)
+    window = np.asarray(window, dtype=bool)
+    inside = window[:-1] & window[1:]
+    if not inside.any():
+        return {}
+    t = np.asarray(t, dtype=float)[:-1][inside]
+    joules = float(work_per_step[inside].sum())
+    seconds = float(t[-1] - t[0] + h)
+    out = {'crowd_work_on_deck_j': joules, 'crowd_power_on_deck_w': joules / seconds}
+    if walkers:
+        out['deck_power_per_walker_w'] = joules / seconds / walkers
+        if len(stride_times):
+            out['deck_work_per_walker_stride_j'] = (out['deck_power_per_walker_w']
+                                                    * float(np.mean(stride_times)))
+    return out

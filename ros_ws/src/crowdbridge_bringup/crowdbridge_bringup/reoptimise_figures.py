@@ -127,22 +127,28 @@ def onset_run(case) -> dict:
 
 
 def deck_work(s, result, window) -> dict:
-    """The crowd's work on the deck over the steps in ``window``: per walker-stride and power.
+    """The crowd's work on the deck over whole sway cycles in ``window``: J, W, per walker.
 
     From the deck states alone (:meth:`bridge_node.deck.DeckIntegrator.crowd_work`,
     exact for the co-simulation's zero-order hold): positive, the walkers
     feed the sway; negative, they take energy from it.
     """
     from bridge_node.deck import DeckIntegrator
-    integ = DeckIntegrator(s.deck_parameters(), s.coupling_step)
-    per_step = integ.crowd_work(result.deck[:, 1], result.deck[:, 2])
-    inside = window[:-1] & window[1:]
-    joules = float(per_step[inside].sum())
-    t = result.deck[:, 0]
-    t0, t1 = float(t[:-1][inside].min()), float(t[:-1][inside].max()) + s.coupling_step
-    strides = sum(1 for tt, *_ in result.strides if t0 <= tt < t1)
-    return {'deck_work_per_stride_j': joules / strides if strides else math.nan,
-            'deck_power_per_walker_w': joules / (t1 - t0) / s.pedestrians}
+    from pedestrian_node.gait.units import G
+
+    from .analysis import crowd_work_rate, whole_cycles
+    from .scenario import sample_crowd
+    t, y = result.deck[:, 0], result.deck[:, 1]
+    per_step = DeckIntegrator(s.deck_parameters(), s.coupling_step).crowd_work(
+        y, result.deck[:, 2])
+    cycles = whole_cycles(y, window)
+    t0, t1 = t[cycles][0], t[cycles][-1]
+    legs = {w['name']: w['leg_length'] for w in sample_crowd(s)}
+    stride_times = [row[0] * math.sqrt(legs[name] / G) for tt, name, row in result.strides
+                    if t0 <= tt <= t1]
+    out = crowd_work_rate(per_step, t, s.coupling_step, cycles, s.pedestrians, stride_times)
+    return {k: out.get(k, math.nan) for k in ('deck_power_per_walker_w',
+                                               'deck_work_per_walker_stride_j')}
 
 
 def onset(pool=None, progress=None) -> list[dict]:
@@ -255,7 +261,7 @@ def _plot_onset(plt, rows, path):
                          ms=4, label=f'{protocol}, {d:g}x')
             axes[1].plot(n, [float(r['order_parameter']) for r in rs], style, ms=4)
             axes[2].plot(n, [float(r['cost_of_transport']) for r in rs], style, ms=4)
-            axes[3].plot(n, [float(r['deck_work_per_stride_j']) for r in rs], style, ms=4)
+            axes[3].plot(n, [float(r['deck_work_per_walker_stride_j']) for r in rs], style, ms=4)
     for ax, label in zip(axes, ('steady deck amplitude [mm] (start 10 mm)',
                                 'order parameter R', 'realised cost of transport',
                                 'deck work per walker-stride [J] (+ feeds the sway)'),
@@ -277,7 +283,7 @@ def _plot_onset(plt, rows, path):
                 f'{float(r["deck_amplitude_m"]) * 1e3:.3g} mm (peak '
                 f'{float(r["deck_peak_m"]) * 1e3:.3g}), R {float(r["order_parameter"]):.2f}, '
                 f'cost {float(r["cost_of_transport"]):.4f}, deck work '
-                f'{float(r["deck_work_per_stride_j"]):.3g} J a walker-stride, '
+                f'{float(r["deck_work_per_walker_stride_j"]):.3g} J a walker-stride, '
                 f'fallen {r["walkers_fallen"]}, on deck '
                 f'gaits {r["walkers_on_deck_gaits"]}' for r in rows]
     return path, {'findings': findings}

@@ -48,6 +48,8 @@ class RunData:
     switches: dict = field(default_factory=dict)
     #: exact re-solves that ended: (t, host, status, seconds)
     resolves: list = field(default_factory=list)
+    #: the bridge's parameters, from the run's resolved scenario.yaml (if there)
+    bridge: dict = field(default_factory=dict)
 
 
 def load_run(directory: str | Path) -> RunData:
@@ -133,11 +135,11 @@ def load_run(directory: str | Path) -> RunData:
         walkers=int(info.get('walkers', 0)),
         lost=lost, coupling_step=float(info.get('coupling_step_s', 'nan')),
         finished=finished, strides=strides, falls=falls, bodies=_bodies(directory),
-        switches=switches, resolves=resolves)
+        switches=switches, resolves=resolves, bridge=_sections(directory).get('/bridge', {}))
 
 
-def _bodies(directory: Path) -> dict:
-    """Every walker's parameters from the run's resolved parameter file, if it is there."""
+def _sections(directory: Path) -> dict:
+    """The run's resolved parameter file (``scenario.yaml``): node -> parameters; {} if none."""
     import yaml
     path = directory / 'scenario.yaml'
     if not path.exists():
@@ -146,8 +148,47 @@ def _bodies(directory: Path) -> dict:
         doc = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError:
         return {}
-    return {k.rsplit('/', 1)[-1]: v.get('ros__parameters', {}) for k, v in doc.items()
-            if isinstance(k, str) and k.startswith('/crowd/ped_') and isinstance(v, dict)}
+    if not isinstance(doc, dict):
+        return {}
+    return {k: v.get('ros__parameters', {}) for k, v in doc.items()
+            if isinstance(k, str) and isinstance(v, dict)}
+
+
+def _bodies(directory: Path) -> dict:
+    """Every walker's parameters from the run's resolved parameter file, if it is there."""
+    return {k.rsplit('/', 1)[-1]: v for k, v in _sections(directory).items()
+            if k.startswith('/crowd/ped_')}
+
+
+def crowd_work(run: RunData, window: np.ndarray) -> dict:
+    """The walkers' work on the deck over the samples in ``window`` (J, W); {} if unknown.
+
+    From the recorded deck states and the bridge's parameters
+    (:meth:`bridge_node.deck.DeckIntegrator.crowd_work`): only for a free deck
+    (a prescribed one moves whatever the forces) recorded at every step.
+    """
+    from bridge_node.deck import DeckIntegrator, DeckParameters
+    from pedestrian_node.gait.units import G
+    b = run.bridge
+    if not b or b.get('motion', 'free') != 'free' or not math.isfinite(run.coupling_step):
+        return {}
+    h = run.coupling_step
+    if run.t.size < 2 or not np.allclose(np.diff(run.t), h, rtol=0, atol=1e-6):
+        return {}
+    try:
+        deck = DeckParameters.scaled(b['mass'], b['damping'], b['stiffness'],
+                                     b.get('damping_scale', 1.0), b.get('stiffness_scale', 1.0))
+    except (KeyError, TypeError, ValueError):
+        return {}
+    per_step = DeckIntegrator(deck, h).crowd_work(run.position, run.velocity)
+    cycles = analysis.whole_cycles(run.position, window)
+    inside = cycles & (run.t < run.t[-1])
+    t0, t1 = (run.t[inside][0], run.t[inside][-1]) if inside.any() else (0.0, -1.0)
+    i_time = topics.STRIDE_FIELDS.index('stride_time')
+    stride_times = [row[i_time] * math.sqrt(float(run.bodies[name]['leg_length']) / G)
+                    for t, name, row in run.strides
+                    if t0 <= t <= t1 and 'leg_length' in run.bodies.get(name, {})]
+    return analysis.crowd_work_rate(per_step, run.t, h, cycles, run.walkers, stride_times)
 
 
 def walker_table(run: RunData, steady_fraction: float = 0.25) -> list[dict]:
@@ -214,7 +255,8 @@ def summarize(run: RunData, steady_fraction: float = 0.25) -> dict:
         'lost': run.lost,
         'finished': run.finished,
         'steady_state': f'last {steady_fraction:.0%} of the run',
-    } | (_biped_summary(run, steady_fraction) if (run.strides or run.falls) else {})
+    } | crowd_work(run, steady) | (_biped_summary(run, steady_fraction)
+                                   if (run.strides or run.falls) else {})
 
 
 def _choice(switches) -> str | None:
