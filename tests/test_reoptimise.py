@@ -276,8 +276,14 @@ def test_the_seed_spread_of_the_swaying_crowds_is_reported_per_case(tmp_path):
              'deck_amplitude_m': 0.01 * seed + (0.05 if d == 0.4 else 0.0),
              'walkers_fallen': seed - 1}
             for p, n in rf.SEED_CASES for d in (1.0, 0.4) for seed in rf.SEEDS]
+    rows += [{'protocol': p, 'pedestrians': n, 'damping_scale': d, 'seed': 1,
+              'duration_s': rf.LONG_SECONDS, 'deck_amplitude_m': 0.04, 'deck_peak_m': 0.05,
+              'walkers_fallen': 0} for p, n in rf.LONG_CASES for d in (1.0, 0.4)]
     path, out = rf.plot('onset_seeds', rows, tmp_path / 'seeds.png')
-    assert path.exists() and len(out['findings']) == 2 * len(rf.SEED_CASES)
+    assert path.exists()
+    assert len(out['findings']) == 2 * len(rf.SEED_CASES) + 2 * len(rf.LONG_CASES)
+    assert sum('600 s: deck 40 mm over the last quarter (peak 50)' in f
+               for f in out['findings']) == 2 * len(rf.LONG_CASES)
     first = out['findings'][0]
     assert first.startswith(f'{rf.SEED_CASES[0][0]}, N = {rf.SEED_CASES[0][1]}, 1x')
     assert 'deck 10, 20, 30 mm (mean 20, spread 20), fallen [0, 1, 2]' in first

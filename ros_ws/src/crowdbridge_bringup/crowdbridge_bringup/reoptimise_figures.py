@@ -24,9 +24,12 @@ WINDOWS = (0, 5, 10, 15, 20, 30, 40, 60, 80, 100, 125, 150, 175, 200)
 ONSET_SIZES = (50, 150, 300, 1000, 1500, 2000, 3000)
 ONSET_SECONDS = 200.0
 #: the crowds that sway, again with other seeds (another draw of bodies and phases)
-SEED_CASES = tuple([('reoptimise_heterogeneous', n) for n in (1000, 3000)]
+SEED_CASES = tuple([('reoptimise_heterogeneous', n) for n in (1000, 2000, 2500, 3000)]
                    + [('free_identical', 3000)])
 SEEDS = (1, 2, 3)
+#: ... and for longer than the sweep's 200 s (seed 1): does the steady state hold?
+LONG_CASES = tuple(('reoptimise_heterogeneous', n) for n in (2000, 3000))
+LONG_SECONDS = 600.0
 #: protocols of the onset sweep: (name, what the walkers are)
 PROTOCOLS = {
     'free_identical': 'identical walkers (70 kg, 0.95 m) replaying the planar optimum from '
@@ -95,23 +98,27 @@ def defectors(pool=None, progress=None) -> list[dict]:
 
 
 def onset_run(case) -> dict:
-    """One crowd on the free deck, started 10 mm out: ``(protocol, N, damping[, seed])``."""
+    """One crowd on the free deck, started 10 mm out: ``(protocol, N, damping[, seed[, s]])``.
+
+    Steady: the last quarter of the run (of :data:`ONSET_SECONDS` by default).
+    """
     from .reference import run
     from .scenario import Arrival
-    protocol, n, damping, seed = case if len(case) == 4 else (*case, 1)
+    protocol, n, damping, seed, seconds = (*case, 1, ONSET_SECONDS)[:5] if len(case) < 5 \
+        else case
     walkers = {'gait_mode': 'replay' if protocol == 'free_identical' else 'reoptimise'}
     if protocol in ('free_identical', 'reoptimise_identical'):
         walkers.update(mass=70.0, leg_length=0.95)
-    s = _base().with_overrides(pedestrians=n, per_process=1000, duration=ONSET_SECONDS, seed=seed,
+    s = _base().with_overrides(pedestrians=n, per_process=1000, duration=seconds, seed=seed,
                                deck={'damping_scale': damping, 'initial_displacement': 0.01},
                                walkers=walkers)
     if protocol == 'reoptimise_build_up':
         s = replace(s, arrival=Arrival(initial=10, batch=10, interval=5.0),
-                    duration=max(ONSET_SECONDS, 5.0 * n / 10 + 60.0))
+                    duration=max(seconds, 5.0 * n / 10 + 60.0))
     result = run(s)
     t, y = result.deck[:, 0], result.deck[:, 1]
-    steady = t >= t[-1] - 0.25 * ONSET_SECONDS
-    late = [row[COT] for tt, _, row in result.strides if tt >= t[-1] - 0.25 * ONSET_SECONDS]
+    steady = t >= t[-1] - 0.25 * seconds
+    late = [row[COT] for tt, _, row in result.strides if tt >= t[-1] - 0.25 * seconds]
     work = deck_work(s, result, steady)
     return {'protocol': protocol, 'pedestrians': n, 'damping_scale': damping, 'seed': seed,
             'duration_s': float(t[-1] + 0.01),
@@ -157,9 +164,15 @@ def onset(pool=None, progress=None) -> list[dict]:
 
 
 def onset_seeds(pool=None, progress=None) -> list[dict]:
-    """The swaying crowds of the onset sweep with :data:`SEEDS` (seed 1 is the sweep's own)."""
+    """Crowds near the onset with :data:`SEEDS` (seed 1 is the sweep's own), and run longer."""
     cases = [(p, n, d, seed) for p, n in SEED_CASES for d in (1.0, 0.4) for seed in SEEDS]
-    return _each(onset_run, cases, pool, progress)
+    cases += [(p, n, d, 1, LONG_SECONDS) for p, n in LONG_CASES for d in (1.0, 0.4)]
+    # the longest first: two workers finish together
+    def load(case):                      # walker-seconds
+        return case[1] * (case[4] if len(case) > 4 else ONSET_SECONDS)
+    order = sorted(range(len(cases)), key=lambda k: -load(cases[k]))
+    rows = _each(onset_run, [cases[k] for k in order], pool, progress)
+    return [rows[order.index(k)] for k in range(len(cases))]
 
 
 FIGURES = {'defectors': defectors, 'onset_reoptimise': onset, 'onset_seeds': onset_seeds}
@@ -177,22 +190,43 @@ def plot(name: str, rows: list[dict], path):
 
 
 def _plot_seeds(plt, rows, path):
-    fig, ax = plt.subplots(figsize=(8, 4.4))
+    fig, ax = plt.subplots(figsize=(11, 4.6))
     labels, findings = [], []
     cases = [(p, n, d) for p, n in SEED_CASES for d in (1.0, 0.4)]
+
+    def long(r):
+        return float(r.get('duration_s', ONSET_SECONDS)) > ONSET_SECONDS + 1.0
+
+    def same(r, p, n, d):
+        return (r['protocol'] == p and int(r['pedestrians']) == n
+                and float(r['damping_scale']) == d)
+    labelled = False
     for x, (p, n, d) in enumerate(cases):
-        rs = [r for r in rows if r['protocol'] == p and int(r['pedestrians']) == n
-              and float(r['damping_scale']) == d]
+        rs = [r for r in rows if same(r, p, n, d) and not long(r)]
         amp = np.array([float(r['deck_amplitude_m']) * 1e3 for r in rs])
-        ax.plot([x] * len(amp), amp, 'o', color='C0' if d == 1.0 else 'C1', ms=5)
+        ax.plot([x] * len(amp), amp, 'o', color='C0' if d == 1.0 else 'C1', ms=5,
+                label=(f'{d:g}x, seeds {", ".join(map(str, SEEDS))} (last 50 s of '
+                       f'{ONSET_SECONDS:.0f})') if x < 2 else None)
         labels.append(f'{p.replace("reoptimise_", "reopt. ")}\nN = {n}, {d:g}x')
         fallen = [int(r['walkers_fallen']) for r in rs]
         findings.append(f'{p}, N = {n}, {d:g}x, seeds {[int(r["seed"]) for r in rs]}: deck '
                         f'{", ".join(f"{a:.0f}" for a in amp)} mm (mean {amp.mean():.0f}, '
                         f'spread {np.ptp(amp):.0f}), fallen {fallen}')
+        for r in (r for r in rows if same(r, p, n, d) and long(r)):
+            amp_long = float(r['deck_amplitude_m']) * 1e3
+            ax.plot([x + 0.2], [amp_long], 'x', color='k', ms=7,
+                    label=None if labelled else f'seed 1, last quarter of '
+                                                f'{float(r["duration_s"]):.0f} s')
+            labelled = True
+            findings.append(f'{p}, N = {n}, {d:g}x, seed {int(r["seed"])}, '
+                            f'{float(r["duration_s"]):.0f} s: deck {amp_long:.0f} mm over the '
+                            f'last quarter (peak {float(r["deck_peak_m"]) * 1e3:.0f}), fallen '
+                            f'{int(r["walkers_fallen"])}')
     ax.set_xticks(range(len(cases)), labels, fontsize=7)
-    ax.set_ylabel('steady deck amplitude [mm] (last 50 s of 200)')
-    ax.set_title(f'The swaying crowds with seeds {", ".join(map(str, SEEDS))}')
+    ax.set_ylabel('steady deck amplitude [mm]')
+    ax.set_yscale('symlog', linthresh=1.0)
+    ax.legend(fontsize=7)
+    ax.set_title('Near the onset: other draws of the crowd, and longer runs')
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
