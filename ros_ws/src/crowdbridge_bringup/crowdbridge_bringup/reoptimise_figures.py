@@ -102,6 +102,7 @@ def onset_run(case) -> dict:
 
     Steady: the last quarter of the run (of :data:`ONSET_SECONDS` by default).
     """
+    from .analysis import dominant_frequency
     from .reference import run
     from .scenario import Arrival
     protocol, n, damping, seed, seconds = (*case, 1, ONSET_SECONDS)[:5] if len(case) < 5 \
@@ -123,6 +124,10 @@ def onset_run(case) -> dict:
     return {'protocol': protocol, 'pedestrians': n, 'damping_scale': damping, 'seed': seed,
             'duration_s': float(t[-1] + 0.01),
             'deck_amplitude_m': float(np.ptp(y[steady]) / 2),
+            # sqrt(2) x rms: the amplitude of a sine with the same energy (the sway beats)
+            'deck_rms_amplitude_m': float(np.sqrt(2 * np.mean((y[steady] - y[steady].mean())
+                                                              ** 2))),
+            'deck_frequency_hz': dominant_frequency(t[steady], y[steady]),
             'deck_peak_m': float(np.abs(y).max()),
             'order_parameter': float(np.nanmean(result.order[steady])),
             'cost_of_transport': float(np.mean(late)) if late else math.nan,
@@ -209,9 +214,11 @@ def _plot_seeds(plt, rows, path):
                        f'{ONSET_SECONDS:.0f})') if x < 2 else None)
         labels.append(f'{p.replace("reoptimise_", "reopt. ")}\nN = {n}, {d:g}x')
         fallen = [int(r['walkers_fallen']) for r in rs]
+        hz = [float(r['deck_frequency_hz']) for r in rs if 'deck_frequency_hz' in r]
         findings.append(f'{p}, N = {n}, {d:g}x, seeds {[int(r["seed"]) for r in rs]}: deck '
                         f'{", ".join(f"{a:.0f}" for a in amp)} mm (mean {amp.mean():.0f}, '
-                        f'spread {np.ptp(amp):.0f}), fallen {fallen}')
+                        f'spread {np.ptp(amp):.0f}), fallen {fallen}'
+                        + (f', at {", ".join(f"{f:.2f}" for f in hz)} Hz' if hz else ''))
         for r in (r for r in rows if same(r, p, n, d) and long(r)):
             amp_long = float(r['deck_amplitude_m']) * 1e3
             ax.plot([x + 0.2], [amp_long], 'x', color='k', ms=7,
@@ -305,7 +312,7 @@ def _plot_onset(plt, rows, path):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].set_yscale('log')
-    axes[3].set_yscale('symlog', linthresh=1e-3)
+    axes[3].set_yscale('symlog', linthresh=1e-6)
     axes[3].axhline(0, color='0.5', lw=0.8)
     axes[0].axhline(10, color='0.5', lw=0.8, ls=':')
     axes[0].legend(fontsize=6)
