@@ -270,6 +270,17 @@ def test_reoptimisers_with_a_speed_of_their_own_keep_it_on_their_deck_gait():
     assert optimum > free                                    # a set speed costs something
 
 
+def test_an_onset_case_runs_with_its_seed_and_duration(monkeypatch):
+    from crowdbridge_bringup import reoptimise_figures as rf
+    monkeypatch.setattr(rf, 'ONSET_SECONDS', 3.0)
+    for case, seed, seconds in ((('free_identical', 10, 1.0), 1, 3.0),
+                                (('free_identical', 10, 1.0, 2), 2, 3.0),
+                                (('free_identical', 10, 1.0, 2, 5.0), 2, 5.0)):
+        row = rf.onset_run(case)
+        assert (row['seed'], row['duration_s']) == (seed, pytest.approx(seconds)), case
+        assert row['pedestrians'] == 10 and row['walkers_fallen'] == 0
+
+
 def test_the_seed_spread_of_the_swaying_crowds_is_reported_per_case(tmp_path):
     from crowdbridge_bringup import reoptimise_figures as rf
     rows = [{'protocol': p, 'pedestrians': n, 'damping_scale': d, 'seed': seed,

@@ -105,8 +105,9 @@ def onset_run(case) -> dict:
     from .analysis import dominant_frequency
     from .reference import run
     from .scenario import Arrival
-    protocol, n, damping, seed, seconds = (*case, 1, ONSET_SECONDS)[:5] if len(case) < 5 \
-        else case
+    protocol, n, damping = case[:3]
+    seed = case[3] if len(case) > 3 else 1
+    seconds = case[4] if len(case) > 4 else ONSET_SECONDS
     walkers = {'gait_mode': 'replay' if protocol == 'free_identical' else 'reoptimise'}
     if protocol in ('free_identical', 'reoptimise_identical'):
         walkers.update(mass=70.0, leg_length=0.95)
