@@ -213,12 +213,17 @@ def _plot_seeds(plt, rows, path):
         ax.plot([x] * len(amp), amp, 'o', color='C0' if d == 1.0 else 'C1', ms=5,
                 label=(f'{d:g}x, seeds {", ".join(map(str, SEEDS))} (last 50 s of '
                        f'{ONSET_SECONDS:.0f})') if x < 2 else None)
-        labels.append(f'{p.replace("reoptimise_", "reopt. ")}\nN = {n}, {d:g}x')
+        short = {'reoptimise_heterogeneous': 'heterog.\nre-opt.', 'free_identical':
+                 'identical\nfree gait'}.get(p, p)
+        labels.append(f'{short}\nN = {n}\n{d:g}x')
         fallen = [int(r['walkers_fallen']) for r in rs]
         hz = [float(r['deck_frequency_hz']) for r in rs if 'deck_frequency_hz' in r]
+        if hz:
+            ax.annotate(f'{np.mean(hz):.2f} Hz', (x, amp.max()), textcoords='offset points',
+                        xytext=(0, 6), ha='center', fontsize=7)
         findings.append(f'{p}, N = {n}, {d:g}x, seeds {[int(r["seed"]) for r in rs]}: deck '
-                        f'{", ".join(f"{a:.0f}" for a in amp)} mm (mean {amp.mean():.0f}, '
-                        f'spread {np.ptp(amp):.0f}), fallen {fallen}'
+                        f'{", ".join(f"{a:.2g}" for a in amp)} mm (mean {amp.mean():.2g}, '
+                        f'spread {np.ptp(amp):.2g}), fallen {fallen}'
                         + (f', at {", ".join(f"{f:.2f}" for f in hz)} Hz' if hz else ''))
         for r in (r for r in rows if same(r, p, n, d) and long(r)):
             amp_long = float(r['deck_amplitude_m']) * 1e3
@@ -231,10 +236,12 @@ def _plot_seeds(plt, rows, path):
                             f'last quarter (peak {float(r["deck_peak_m"]) * 1e3:.0f}), fallen '
                             f'{int(r["walkers_fallen"])}')
     ax.set_xticks(range(len(cases)), labels, fontsize=7)
-    ax.set_ylabel('steady deck amplitude [mm]')
-    ax.set_yscale('symlog', linthresh=1.0)
-    ax.legend(fontsize=7)
-    ax.set_title('Near the onset: other draws of the crowd, and longer runs')
+    ax.set_ylabel('steady deck amplitude [mm] (half peak-to-peak)')
+    top = max([float(r['deck_amplitude_m']) * 1e3 for r in rows] + [1.0])
+    ax.set_ylim(-0.04 * top, 1.2 * top)
+    ax.legend(fontsize=7, loc='upper left')
+    ax.set_title('Near the onset: other draws of the crowd, and longer runs '
+                 '(labels: the deck\'s dominant frequency)')
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -267,7 +274,8 @@ def _plot_defectors(plt, rows, path):
             label='re-optimising walkers')
     bx.set_xticks(xs, [f'{s:.0%}' for s in shares])
     bx.set_xlabel('share of the crowd re-optimising')
-    bx.set_ylabel(f'realised cost of transport ({rows[-1]["t_from_s"]}-{rows[-1]["t_to_s"]} s)')
+    bx.set_ylabel(f'realised cost of transport ({float(rows[-1]["t_from_s"]):g}-'
+                  f'{float(rows[-1]["t_to_s"]):g} s)')
     bx.grid(alpha=0.3)
     bx.legend(fontsize=8)
     fig.tight_layout()
@@ -281,9 +289,9 @@ def _plot_defectors(plt, rows, path):
         first = float(r['first_fall_s'])
         findings.append(
             f'{s:.0%} re-optimising: deck {float(r["deck_amplitude_m"]) * 1e3:.0f} mm at '
-            f'{r["t_from_s"]}-{r["t_to_s"]} s, cost in step {cost(r["cost_in_step"])}, '
-            f're-optimising {cost(r["cost_reoptimising"])}, fallen '
-            f'{r["walkers_fallen_by_then"]}' + ('' if math.isnan(first)
+            f'{float(r["t_from_s"]):g}-{float(r["t_to_s"]):g} s, cost in step '
+            f'{cost(r["cost_in_step"])}, re-optimising {cost(r["cost_reoptimising"])}, fallen '
+            f'{int(r["walkers_fallen_by_then"])}' + ('' if math.isnan(first)
                                                  else f' (first at {first:.1f} s)'))
     return path, {'findings': findings}
 
