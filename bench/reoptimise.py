@@ -45,6 +45,22 @@ def in_process(n, seconds):
     return {'rtf': seconds / wall, 'switches': len(result.switches), 'falls': len(result.falls)}
 
 
+def defecting(n, seconds):
+    """The lumped optimum (0.4x) walked in step, every walker re-optimising: the sway dies.
+
+    The heaviest load on the re-optimisers: all of them follow a decaying deck
+    at their push-offs (a gait switch every few steps each).
+    """
+    s = scenario.load(SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=n, duration=seconds, per_process=1000, seed=3, deck={'damping_scale': 0.4},
+        walkers={'gait': 'bridge_n1000_d0.4', 'mass': 70.0, 'leg_length': 0.95,
+                 'gait_mode': 'reoptimise'})
+    t0 = time.perf_counter()
+    result = reference.run(s)
+    wall = time.perf_counter() - t0
+    return {'rtf': seconds / wall, 'switches': len(result.switches), 'falls': len(result.falls)}
+
+
 def over_ros(n, seconds, domain=71):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     with tempfile.TemporaryDirectory() as tmp:
@@ -105,6 +121,9 @@ def main():
     proc = in_process(n, seconds)
     print(f'N = {n} re-optimising, in-process: {proc["rtf"]:.1f}x real time '
           f'({proc["switches"]} gait switches, {proc["falls"]} falls)', flush=True)
+    defect = defecting(n, 70.0)
+    print(f'N = {n} in step, all re-optimising, in-process: {defect["rtf"]:.1f}x real time '
+          f'({defect["switches"]} gait switches, {defect["falls"]} falls)', flush=True)
     ros = over_ros(n, seconds)
     print(f'N = {n} re-optimising, recorded co-simulation: {ros["rtf"]:.1f}x real time '
           f'(discovery {ros["discovery_s"]:.1f} s)', flush=True)
@@ -128,6 +147,9 @@ def main():
         f'| co-simulation, recorded, {n} re-optimising walkers | {ros["rtf"]:.1f}x real time |',
         f'| in-process, {n} re-optimising walkers | {proc["rtf"]:.1f}x real time '
         f'({proc["switches"]} switches, {proc["falls"]} falls) |',
+        f'| in-process, {n} in step on the lumped optimum (0.4x), all re-optimising, 70 s '
+        f'(they follow the decaying deck at their push-offs) | {defect["rtf"]:.1f}x real time '
+        f'({defect["switches"]} switches, {defect["falls"]} falls) |',
         f'| atlas: one interpolated gait with its feedback | {cost["controller_ms"]:.2f} ms |',
         f'| atlas: cost look-up per walker (batch of 1000, once per decision, 1/s) | '
         f'{cost["lookup_us"]:.2f} us |',

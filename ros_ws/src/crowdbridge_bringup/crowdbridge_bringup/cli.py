@@ -259,14 +259,14 @@ def cmd_report(args) -> int:
     if args.scene is not None:
         from .scene_view import render
         scene_png = render(args.directory, args.scene, out / f'scene_{args.scene:g}.png')
-        print(f'{"scene":>26}: {scene_png}')
+        print(f'{"scene":>30}: {scene_png}')
     if args.json:
         print(json.dumps(summary))
     else:
         for k, v in summary.items():
             if k not in ('lost', 'fall_reasons'):
-                print(f'{k:>26}: {v:.6g}' if isinstance(v, float) else f'{k:>26}: {v}')
-        print(f'{"plot":>26}: {png}')
+                print(f'{k:>30}: {v:.6g}' if isinstance(v, float) else f'{k:>30}: {v}')
+        print(f'{"plot":>30}: {png}')
     return EXIT_OK
 
 
