@@ -24,7 +24,7 @@ WINDOWS = (0, 5, 10, 15, 20, 30, 40, 60, 80, 100, 125, 150, 175, 200)
 ONSET_SIZES = (50, 150, 300, 1000, 1500, 2000, 3000)
 ONSET_SECONDS = 200.0
 #: the crowds that sway, again with other seeds (another draw of bodies and phases)
-SEED_CASES = tuple([('reoptimise_heterogeneous', n) for n in (1000, 2000, 2500, 3000)]
+SEED_CASES = tuple([('reoptimise_heterogeneous', n) for n in (1000, 2000, 2500, 2750, 3000)]
                    + [('free_identical', 3000)])
 SEEDS = (1, 2, 3)
 #: ... and for longer than the sweep's 200 s (seed 1): does the steady state hold?
