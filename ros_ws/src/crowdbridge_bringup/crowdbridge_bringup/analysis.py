@@ -171,3 +171,22 @@ def crowd_work_rate(work_per_step, t, h: float, window, walkers: int, stride_tim
             out['deck_work_per_walker_stride_j'] = (out['deck_power_per_walker_w']
                                                     * float(np.mean(stride_times)))
     return out
+
+
+def crowd_work(deck, h: float, t, y, v, window, walkers: int, strides=()) -> dict:
+    """The crowd's work on a free deck over the whole sway cycles in ``window`` (samples).
+
+    ``deck``: its :class:`bridge_node.deck.DeckParameters`; ``t, y, v``: its
+    state at every coupling step ``h``; ``strides``: ``(t, stride time s)`` of
+    the walkers' strides.  The work of each step from the states
+    (:meth:`bridge_node.deck.DeckIntegrator.crowd_work`, exact for the
+    zero-order hold), summed by :func:`crowd_work_rate`.
+    """
+    from bridge_node.deck import DeckIntegrator
+    per_step = DeckIntegrator(deck, h).crowd_work(y, v)
+    cycles = whole_cycles(y, window)
+    t = np.asarray(t, dtype=float)
+    inside = t[cycles]
+    t0, t1 = (inside[0], inside[-1]) if inside.size else (0.0, -1.0)
+    stride_times = [seconds for ts, seconds in strides if t0 <= ts <= t1]
+    return crowd_work_rate(per_step, t, h, cycles, walkers, stride_times)

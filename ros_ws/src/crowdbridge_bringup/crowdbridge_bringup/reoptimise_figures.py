@@ -146,20 +146,15 @@ def deck_work(s, result, window) -> dict:
     exact for the co-simulation's zero-order hold): positive, the walkers
     feed the sway; negative, they take energy from it.
     """
-    from bridge_node.deck import DeckIntegrator
     from pedestrian_node.gait.units import G
 
-    from .analysis import crowd_work_rate, whole_cycles
+    from .analysis import crowd_work
     from .scenario import sample_crowd
-    t, y = result.deck[:, 0], result.deck[:, 1]
-    per_step = DeckIntegrator(s.deck_parameters(), s.coupling_step).crowd_work(
-        y, result.deck[:, 2])
-    cycles = whole_cycles(y, window)
-    t0, t1 = t[cycles][0], t[cycles][-1]
     legs = {w['name']: w['leg_length'] for w in sample_crowd(s)}
-    stride_times = [row[0] * math.sqrt(legs[name] / G) for tt, name, row in result.strides
-                    if t0 <= tt <= t1]
-    out = crowd_work_rate(per_step, t, s.coupling_step, cycles, s.pedestrians, stride_times)
+    strides = [(tt, row[0] * math.sqrt(legs[name] / G)) for tt, name, row in result.strides]
+    d = result.deck
+    out = crowd_work(s.deck_parameters(), s.coupling_step, d[:, 0], d[:, 1], d[:, 2], window,
+                     s.pedestrians, strides)
     return {k: out.get(k, math.nan) for k in ('deck_power_per_walker_w',
                                                'deck_work_per_walker_stride_j')}
 

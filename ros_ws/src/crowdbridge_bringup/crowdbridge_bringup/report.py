@@ -167,7 +167,7 @@ def crowd_work(run: RunData, window: np.ndarray) -> dict:
     (:meth:`bridge_node.deck.DeckIntegrator.crowd_work`): only for a free deck
     (a prescribed one moves whatever the forces) recorded at every step.
     """
-    from bridge_node.deck import DeckIntegrator, DeckParameters
+    from bridge_node.deck import DeckParameters
     from pedestrian_node.gait.units import G
     b = run.bridge
     if not b or b.get('motion', 'free') != 'free' or not math.isfinite(run.coupling_step):
@@ -181,17 +181,13 @@ def crowd_work(run: RunData, window: np.ndarray) -> dict:
                                      b.get('damping', DeckParameters.damping),
                                      b.get('stiffness', DeckParameters.stiffness),
                                      b.get('damping_scale', 1.0), b.get('stiffness_scale', 1.0))
-    except (KeyError, TypeError, ValueError):
+    except (TypeError, ValueError):
         return {}
-    per_step = DeckIntegrator(deck, h).crowd_work(run.position, run.velocity)
-    cycles = analysis.whole_cycles(run.position, window)
-    inside = cycles & (run.t < run.t[-1])
-    t0, t1 = (run.t[inside][0], run.t[inside][-1]) if inside.any() else (0.0, -1.0)
     i_time = topics.STRIDE_FIELDS.index('stride_time')
-    stride_times = [row[i_time] * math.sqrt(float(run.bodies[name]['leg_length']) / G)
-                    for t, name, row in run.strides
-                    if t0 <= t <= t1 and 'leg_length' in run.bodies.get(name, {})]
-    return analysis.crowd_work_rate(per_step, run.t, h, cycles, run.walkers, stride_times)
+    strides = [(t, row[i_time] * math.sqrt(float(run.bodies[name]['leg_length']) / G))
+               for t, name, row in run.strides if 'leg_length' in run.bodies.get(name, {})]
+    return analysis.crowd_work(deck, h, run.t, run.position, run.velocity, window,
+                               run.walkers, strides)
 
 
 def walker_table(run: RunData, steady_fraction: float = 0.25) -> list[dict]:
