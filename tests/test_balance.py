@@ -26,15 +26,26 @@ H_NS = 10_000_000
 WIDTH = topics.STRIDE_FIELDS.index('step_width')
 
 
-def bipeds(n, law, leg=0.95, sway=None, margin=0.0157, step_frequency=0.0):
+def bipeds(n, law, leg=0.95, sway=None, margin=0.0157, step_frequency=0.0, **table):
+    """``n`` walkers of 70 kg on the planar gait; ``table``: other rows of the biped's table."""
     rng = np.random.default_rng(5)
     w = {'mass': np.full(n, 70.0), 'speed': np.zeros(n), 'leg_length': np.full(n, leg),
          'step_frequency': np.full(n, step_frequency),
          'initial_phase': rng.uniform(0, 2 * math.pi, n), 'first_side': ['left'] * n,
          'gait': ['planar'] * n, 'gait_mode': ['replay'] * n, 'balance': [law] * n,
          'margin': np.full(n, margin), 'join_time': np.zeros(n),
-         'leave_time': np.full(n, np.inf), 'seed': np.zeros(n)}
+         'leave_time': np.full(n, np.inf), 'seed': np.zeros(n), **table}
     return BipedCrowd(w, 6.47, sway)
+
+
+def forces_on(model, motion, steps=2000):
+    """Each coupling step's forces of ``model``'s walkers on a prescribed deck (N)."""
+    h, out = H_NS * 1e-9, []
+    for k in range(steps):
+        y, v, a = motion.state(k * h)
+        reply = model.step(DeckSample(k * H_NS, y, v, a), h, np.ones(model.count, dtype=bool))
+        out.append(reply.continuous + reply.impulsive)
+    return np.array(out)
 
 
 def host(model):
@@ -224,6 +235,7 @@ def test_a_negative_margin_or_an_unknown_law_in_a_scenario_is_refused(tmp_path):
                              ('{balance: hof_stepping, stepping_latency: -0.1}',
                               'stepping_latency must be >= 0 s'),
                              ('{step_frequency: -2.0}', 'step_frequency must be >= 0 Hz'),
+                             ('{fall_height: 1.5}', 'fall_height must be > 0, <= 1 l'),
                              ('{gait_mode: reoptimise, step_frequency: 2.1}',
                               're-optimising walkers choose their own step time'),
                              ('{gait: bridge_n100_d1.0, step_frequency: 2.1}',
@@ -299,15 +311,42 @@ def test_hof_stepping_is_hof_while_the_centre_of_mass_stays_within_its_range():
     """On a 4.5 mm deck the extrapolated centre of mass stays within 20 cm: forces as hof's."""
     motion, forces = SineMotion(0.0045, 1.03), {}
     for law in ('hof', 'hof_stepping'):
-        model, h = bipeds(6, law), H_NS * 1e-9
-        out = []
-        for k in range(2000):
-            y, v, a = motion.state(k * h)
-            reply = model.step(DeckSample(k * H_NS, y, v, a), h, np.ones(6, dtype=bool))
-            out.append(reply.continuous + reply.impulsive)
-        forces[law] = np.array(out)
+        model = bipeds(6, law)
+        forces[law] = forces_on(model, motion)
         assert not model.crowd.stepped_early.any()
     assert np.array_equal(forces['hof'], forces['hof_stepping'])
+
+
+def test_hof_timing_with_no_room_for_its_step_time_is_hof():
+    """``step_time_bound`` 0 leaves hof_timing the gait's step time: hof's forces exactly,
+    on a deck where the law with its own bound walks otherwise."""
+    motion = SineMotion(0.01, 0.9)
+    hof = forces_on(bipeds(4, 'hof'), motion)
+    bound = np.array([0.0, 0.0, 0.08, 0.08])
+    timing = forces_on(bipeds(4, 'hof_timing', step_time_bound=bound), motion)
+    assert np.array_equal(hof[:, :2], timing[:, :2])
+    assert np.abs(hof[:, 2:] - timing[:, 2:]).max() > 1.0
+
+
+def test_the_envelope_of_walking_and_the_feedbacks_reach_are_each_walkers_own():
+    """``fall_height``, ``fall_lean`` (leg lengths) say where a walker has fallen;
+    ``foot_correction`` how far the gait's feedback moves its foot sideways."""
+    # on still ground the planar gait's body is 0.968 leg lengths high at heel-strike and
+    # a hof walker's 0.06 sideways of its stance foot
+    model = bipeds(3, 'hof', fall_height=np.array([0.99, 0.7, 0.7]),
+                   fall_lean=np.array([0.7, 0.03, 0.7]))
+    forces_on(model, SineMotion(0.0, 1.0), steps=500)
+    assert model.crowd.fallen.tolist() == [True, True, False]
+    assert model.crowd.fall_reason[:2] == ['envelope', 'envelope']
+    # a body-feedback walker with no reach keeps the gait's own (planar) foot: no step width
+    model = bipeds(2, 'body', foot_correction=np.array([0.0, 0.4]))
+    widths = [[], []]
+    for k in range(1000):
+        y, v, a = SineMotion(0.01, 1.03).state(k * 0.01)
+        reply = model.step(DeckSample(k * H_NS, y, v, a), 0.01, np.ones(2, dtype=bool))
+        for i, row in zip(*reply.strides, strict=True):
+            widths[i].append(abs(row[WIDTH]))
+    assert max(widths[0]) < 1e-9 < max(widths[1])
 
 
 def test_hof_stepping_keeps_walking_at_20_mm_and_1_hz_where_hof_falls():

@@ -37,7 +37,7 @@ from ..gait.optimize import Request, optimize
 from ..gait.units import G
 from ..walker import balance as balance_laws
 from ..walker import cycle, design
-from ..walker.crowd import WalkerCrowd
+from ..walker.crowd import Envelope, WalkerCrowd
 from .base import CrowdModel, CrowdReply, DeckSample
 
 MODES = ('replay', 'synchronised', 'reoptimise')
@@ -189,6 +189,18 @@ class BipedCrowd(CrowdModel):
         ParameterSpec('stepping_latency', 's', 0.30, 0.0, True,
                       'balance hof_stepping: the earliest after heel-strike such an early '
                       "step comes (the stepping strategy's 300 ms, Hof et al. 2010)"),
+        ParameterSpec('step_time_bound', '1', 0.08, 0.0, True,
+                      "balance hof_timing: the law changes the step time by at most this "
+                      "share of the gait's (the phase capture's default bound)", maximum=0.5),
+        ParameterSpec('foot_correction', 'l', 0.4, 0.0, False,
+                      "balances deck and body: the feedback moves the new foot sideways by at "
+                      "most this from the gait's (leg lengths)"),
+        ParameterSpec('fall_height', 'l', 0.7, 0.0, False,
+                      'a walker whose centre of mass gets lower than this (leg lengths) has '
+                      'fallen', maximum=1.0),
+        ParameterSpec('fall_lean', 'l', 0.7, 0.0, False,
+                      'a walker whose centre of mass gets further than this sideways of its '
+                      'stance foot (leg lengths) has fallen', maximum=1.0),
     )
 
     #: word parameters a scenario may give as shares of the crowd
@@ -312,12 +324,18 @@ class BipedCrowd(CrowdModel):
             raise GaitError(str(exc)) from None
         default = self.all_parameters()['margin'].default
         margin = np.asarray(walkers.get('margin', np.full(n, default)), dtype=float) / self.leg
-        constants = {}                         # the laws' other constants, in walker units
-        for rule in balance_laws.LAWS.values():
-            for name, dimension in rule.constants:
-                value = walkers.get(name, np.full(n, self.all_parameters()[name].default))
-                scale = self.leg if dimension == 'length' else self.time_unit
-                constants[name] = np.asarray(value, dtype=float) / scale
+        scale = {'length': self.leg, 'time': self.time_unit, 'ratio': 1.0}
+
+        def per_walker(name, dimension='ratio'):       # a table row, in walker units
+            value = walkers.get(name, np.full(n, self.all_parameters()[name].default))
+            return np.asarray(value, dtype=float) / scale[dimension]
+
+        constants = {name: per_walker(name, dimension)    # the laws' other constants
+                     for rule in balance_laws.LAWS.values()
+                     for name, dimension in rule.constants}
+        envelope = Envelope(min_height=per_walker('fall_height'),
+                            max_lean=per_walker('fall_lean'),
+                            foot_correction=per_walker('foot_correction'))
         sway = np.round(sway_si * self.time_unit / SWAY_GRID) * SWAY_GRID
         sway = np.where([b.designs_for_sway for b in laws], sway, 0.0)
         speed = np.asarray(walkers.get('speed', np.zeros(n)), dtype=float) / self.speed_unit
@@ -342,7 +360,8 @@ class BipedCrowd(CrowdModel):
         if reopt.size:
             self.reoptimiser = self._reoptimiser(reopt, walkers, [known[index[i]] for i in reopt])
         self.crowd = WalkerCrowd(controllers, index, side, phase, laws, margin,
-                                 policy=self.reoptimiser, constants=constants)
+                                 policy=self.reoptimiser, constants=constants,
+                                 envelope=envelope)
         self.last = None
 
     def _reoptimiser(self, idx, walkers, keys):

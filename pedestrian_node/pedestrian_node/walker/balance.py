@@ -65,8 +65,8 @@ class BalanceLaw:
     owns_step_time: ClassVar[bool] = False
     #: the law may end a step early, in stance (:meth:`early_step`)
     steps_early: ClassVar[bool] = False
-    #: the per-walker constants the law reads, ``(parameter, 'length' | 'time')``: rows of
-    #: the biped's parameter table, handed to the crowd in each walker's own units
+    #: the per-walker constants the law reads, ``(parameter, 'length' | 'time' | 'ratio')``:
+    #: rows of the biped's parameter table, handed to the crowd in each walker's own units
     constants: ClassVar[tuple[tuple[str, str], ...]] = ()
 
     def feedback_gains(self, gains: np.ndarray) -> np.ndarray:
@@ -127,10 +127,13 @@ class MarginAndTiming(ConstantMargin):
     description = ("hof, and the step time adapted: a step whose new foot lands further "
                    'sideways from the centre of mass than on still ground comes earlier')
     owns_step_time = True
+    constants = (('step_time_bound', 'ratio'),)
 
     def step_time(self, nominal: np.ndarray, step_length: np.ndarray, offset: np.ndarray,
-                  margin: np.ndarray, bound: float) -> np.ndarray:
-        """The time of the step now starting (walker units), within ``bound`` of ``nominal``.
+                  margin: np.ndarray, step_time_bound: np.ndarray) -> np.ndarray:
+        """The time of the step now starting (walker units), within a share of ``nominal``.
+
+        ``step_time_bound``: that share, each walker's (the law's constant).
 
         On still ground the linear pendulum under Hof's law places the new foot
         ``w = b (1 + e^{T}) / 2`` sideways of the centre of mass (half its step
@@ -141,7 +144,7 @@ class MarginAndTiming(ConstantMargin):
         """
         w = margin * (1.0 + np.exp(nominal)) / 2.0
         change = (w ** 2 - offset ** 2) / (2.0 * step_length ** 2)
-        return nominal * (1.0 + np.clip(change, -bound, bound))
+        return nominal * (1.0 + np.clip(change, -step_time_bound, step_time_bound))
 
 
 @dataclass(frozen=True)

@@ -40,9 +40,9 @@ the deck's yield, ``mu I^2 e_z^2 / 2``, is not seen by the walker).
 **Falls** (:data:`FALLS`): the leg would pull (``F < 0`` in stance, or a
 heel-strike would need a pulling impulse), the next foot cannot be placed
 (no forward position makes the leg 1 long), or the body leaves the envelope
-of walking: lower than :data:`MIN_HEIGHT` leg lengths, further than
-:data:`MAX_LEAN` sideways from the stance foot, or moving backwards.  A
-fallen walker steps off: it exerts no more force.
+of walking (:class:`Envelope`, each walker's): lower than its
+``min_height``, further than its ``max_lean`` sideways from the stance foot,
+or moving backwards.  A fallen walker steps off: it exerts no more force.
 """
 
 from __future__ import annotations
@@ -62,12 +62,23 @@ from .cycle import sampled_step, sampled_steps
 from .design import Controller
 
 SUBSTEPS = 1
-MIN_HEIGHT = 0.7     # leg lengths
-MAX_LEAN = 0.7       # leg lengths, body sideways of the stance foot
-MAX_FOOT_OFFSET = 0.4  # leg lengths: saturation of the lateral foot correction
 FALLS = ('leg_pull', 'foot_placement', 'envelope')
-#: the bound on a balance law's change of the step time (a fraction of the gait's)
-MAX_STEP_TIME_CHANGE = 0.08
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """Each walker's envelope of walking and the reach of its feedback (leg lengths).
+
+    ``min_height``: lower than this the walker has fallen; ``max_lean``:
+    further than this sideways of its stance foot; ``foot_correction``: the
+    gait's feedback moves the new foot sideways by at most this from the
+    gait's (the biped's parameter table: ``fall_height``, ``fall_lean``,
+    ``foot_correction``).
+    """
+
+    min_height: np.ndarray
+    max_lean: np.ndarray
+    foot_correction: np.ndarray
 #: statistics of a completed stride, in this order (msgs_doc: /crowd/strides)
 STRIDE_FIELDS = topics.STRIDE_FIELDS
 
@@ -98,13 +109,15 @@ class WalkerCrowd:
     def __init__(self, controllers: list[Controller], gait_index: np.ndarray,
                  first_side: np.ndarray, initial_phase: np.ndarray,
                  balance: list[BalanceLaw] | None = None, margin: np.ndarray | None = None,
-                 policy=None, constants: dict[str, np.ndarray] | None = None):
+                 policy=None, constants: dict[str, np.ndarray] | None = None,
+                 envelope: Envelope | None = None):
         """Walkers on their gaits; ``balance`` and ``margin`` their balance laws.
 
         ``balance``: each walker's law (default ``deck``); ``margin``: each
         walker's margin for a law that has one (leg lengths); ``constants``:
         the laws' other per-walker constants by name (``BalanceLaw.constants``),
-        in each walker's units.  ``policy``: what
+        in each walker's units; ``envelope``: each walker's :class:`Envelope`.
+        ``policy``: what
         acts at every push-off before the controller (the re-optimiser,
         :meth:`.reoptimise.Reoptimiser.at_push_off`): it may switch walkers'
         gaits and returns the walkers whose next step it times, and the times.
@@ -121,6 +134,9 @@ class WalkerCrowd:
         self.margin = np.zeros(n) if margin is None else np.asarray(margin, dtype=float)
         self.steps_early = np.array([b.steps_early for b in laws], dtype=bool)
         self.constants = dict(constants or {})
+        if envelope is None:
+            raise ValueError("a crowd needs its walkers' envelope (models/biped.py's table)")
+        self.envelope = envelope
         self.stepped_early = np.zeros(n, dtype=bool)   # the step under way was cut short
         # each walker's nominal step and feedback (padded to 6 states: a still-ground
         # gait has no deck gains), from its gait: see _adopt
@@ -317,7 +333,8 @@ class WalkerCrowd:
         force = stance.leg_force(s, self.foot, zpdd)
         r, _ = stance.leg(s, self.foot)
         pull = still & (force < 0.0)
-        out = still & ~pull & ((s[Y] < MIN_HEIGHT) | (np.abs(r[2]) > MAX_LEAN) | (s[VX] <= 0.0))
+        out = still & ~pull & ((s[Y] < self.envelope.min_height)
+                               | (np.abs(r[2]) > self.envelope.max_lean) | (s[VX] <= 0.0))
         for mask, why in ((pull, 'leg_pull'), (out, 'envelope')):
             for i in np.flatnonzero(mask):
                 self.fallen[i] = True
@@ -378,7 +395,8 @@ class WalkerCrowd:
         x = np.array([rx, rz, vx, vz, deck * sig * s[ZP, ev], deck * sig * s[ZPD, ev]]).T
         du = -np.einsum('nij,nj->ni', self.gains[ev], x - self.fixed_point[ev])
         push = np.maximum(self.push_off[ev] + du[:, 0], 0.0)
-        lateral = self.next_foot[1, ev] + np.clip(du[:, 1], -MAX_FOOT_OFFSET, MAX_FOOT_OFFSET)
+        bound = self.envelope.foot_correction[ev]
+        lateral = self.next_foot[1, ev] + np.clip(du[:, 1], -bound, bound)
         # push-off along the old leg (on the walkers of the transition only)
         se, w, e_z = stance.push_off(s[:, ev], foot, push)
         impulse_z[ev] += push * e_z
@@ -497,7 +515,9 @@ class WalkerCrowd:
                 nominal = np.array([self.controllers[g].gait.step_time
                                     for g in self.gait_index[i]])
                 self.step_time[i] = rule.step_time(nominal, self.next_foot[0, i], offset[m],
-                                                   self.margin[i], MAX_STEP_TIME_CHANGE)
+                                                   self.margin[i],
+                                                   **{name: self.constants[name][i]
+                                                      for name, _ in rule.constants})
 
     def _stride_stats(self, i, t, deck_phase):
         """The STRIDE_FIELDS rows of walkers ``i`` whose strides end at times ``t``."""
