@@ -32,15 +32,18 @@ from pedestrian_node.models import BipedCrowd, DeckSample, PendulumCrowd
 H = 0.01
 
 
-def walkers(n):
-    """``n`` walkers of 70 kg, 0.95 m on ``hof``, from random phases (the tests' walkers)."""
+def walkers(n, law='hof', sway=None):
+    """``n`` walkers of 70 kg, 0.95 m on ``law``, from random phases (the tests' walkers).
+
+    ``sway``: the deck's sway frequency the ``deck`` law designs for, rad/s.
+    """
     rng = np.random.default_rng(5)
     w = {'mass': np.full(n, 70.0), 'speed': np.zeros(n), 'leg_length': np.full(n, 0.95),
          'initial_phase': rng.uniform(0, 2 * math.pi, n), 'first_side': ['left'] * n,
-         'gait': ['planar'] * n, 'gait_mode': ['replay'] * n, 'balance': ['hof'] * n,
+         'gait': ['planar'] * n, 'gait_mode': ['replay'] * n, 'balance': [law] * n,
          'margin': np.full(n, 0.0157), 'join_time': np.zeros(n),
          'leave_time': np.full(n, np.inf), 'seed': np.zeros(n)}
-    return BipedCrowd(w, 6.47, None)
+    return BipedCrowd(w, 6.47, sway)
 
 
 def pendulum_offsets(leg, stride_frequency, amplitude, frequency, n=8, seconds=60.0):
