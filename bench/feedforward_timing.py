@@ -27,15 +27,9 @@ import platform
 from pathlib import Path
 
 import numpy as np
-from one_fall import walkers
+from one_fall import characterised, walkers
 from results import write_section
 
-from bridge_node.master import SineMotion
-from crowdbridge_bringup import characterise as ch
-from crowdbridge_protocol import topics
-from pedestrian_node.crowd_host import CrowdHost
-
-H_NS = 10_000_000
 WALKERS = 8
 DAMPING_AT = (0.5, 0.7, 0.9, 1.03, 1.2, 1.5)          # Hz, at 4.5 mm
 FALLS_AT = ((0.02, 0.8), (0.02, 0.9), (0.02, 1.03), (0.03, 0.8), (0.03, 0.9), (0.03, 1.03),
@@ -55,14 +49,6 @@ def anticipating(model, frequency, anticipation):
     return model
 
 
-def point(amplitude, frequency, anticipation):
-    model = anticipating(walkers(WALKERS, 'deck', 2 * math.pi * frequency), frequency,
-                         anticipation)
-    host = CrowdHost([topics.walker_name(i) for i in range(WALKERS)], model,
-                     np.zeros(WALKERS), np.full(WALKERS, np.inf), H_NS)
-    return ch.characterise_point(host, SineMotion(amplitude, frequency), H_NS, 40.0, 10.0)
-
-
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--anticipations', default='-0.2,-0.1,0,0.05,0.1,0.2',
@@ -71,14 +57,9 @@ def main():
     rows = []
     for anticipation in (float(x) for x in args.anticipations.split(',')):
         for amplitude, frequency in [(0.0045, f) for f in DAMPING_AT] + list(FALLS_AT):
-            p = point(amplitude, frequency, anticipation)
-            rows.append({'anticipation_s': anticipation, 'amplitude_m': amplitude,
-                         'frequency_hz': frequency, 'fallen': p.fallen, 'walkers': WALKERS,
-                         'damping_ns_per_m': p.damping_ns_per_m,
-                         'added_mass_kg': p.added_mass_kg})
-            print(f'{anticipation:+g} s: {amplitude * 1e3:g} mm {frequency:g} Hz: '
-                  f'{p.fallen} of {WALKERS} fell, c {p.damping_ns_per_m:+.0f} N s/m, '
-                  f'm {p.added_mass_kg:+.0f} kg', flush=True)
+            model = anticipating(walkers(WALKERS, 'deck', 2 * math.pi * frequency), frequency,
+                                 anticipation)
+            rows.append(characterised(model, amplitude, frequency, anticipation_s=anticipation))
     DOCS.mkdir(parents=True, exist_ok=True)
     (DOCS / 'feedforward_timing.json').write_text(json.dumps(rows, indent=1) + '\n')
     lines = [f'`bench/feedforward_timing.py`, {datetime.date.today()}, {platform.node()}. A '

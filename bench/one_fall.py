@@ -26,6 +26,9 @@ import numpy as np
 from results import write_section
 
 from bridge_node.master import SineMotion
+from crowdbridge_bringup import characterise as ch
+from crowdbridge_protocol import topics
+from pedestrian_node.crowd_host import CrowdHost
 from pedestrian_node.gait.biped import VX, ZP, Y, Z
 from pedestrian_node.models import BipedCrowd, DeckSample, PendulumCrowd
 
@@ -44,6 +47,25 @@ def walkers(n, law='hof', sway=None):
          'margin': np.full(n, 0.0157), 'join_time': np.zeros(n),
          'leave_time': np.full(n, np.inf), 'seed': np.zeros(n)}
     return BipedCrowd(w, 6.47, sway)
+
+
+def characterised(model, amplitude, frequency, **case):
+    """One characterisation point of ``model``'s walkers on a sine deck, as a row.
+
+    40 s, c and m resolved over the last 30 s as ``crowdbridge characterise``
+    resolves them (of the walkers standing); ``case``: the keys the row starts
+    with (the prototype's constant).  Prints the row.
+    """
+    n = model.count
+    host = CrowdHost([topics.walker_name(i) for i in range(n)], model, np.zeros(n),
+                     np.full(n, np.inf), int(H * 1e9))
+    p = ch.characterise_point(host, SineMotion(amplitude, frequency), int(H * 1e9), 40.0, 10.0)
+    print(', '.join(f'{k} {v:g}' for k, v in case.items()) + f': {amplitude * 1e3:g} mm '
+          f'{frequency:g} Hz: {p.fallen} of {n} fell, c {p.damping_ns_per_m:+.0f} N s/m, '
+          f'm {p.added_mass_kg:+.0f} kg', flush=True)
+    return {**case, 'amplitude_m': amplitude, 'frequency_hz': frequency, 'fallen': p.fallen,
+            'walkers': n, 'damping_ns_per_m': p.damping_ns_per_m,
+            'added_mass_kg': p.added_mass_kg}
 
 
 def pendulum_offsets(leg, stride_frequency, amplitude, frequency, n=8, seconds=60.0):

@@ -21,18 +21,12 @@ import platform
 import types
 from pathlib import Path
 
-import numpy as np
-from one_fall import walkers
+from one_fall import characterised, walkers
 from results import write_section
 
-from bridge_node.master import SineMotion
-from crowdbridge_bringup import characterise as ch
-from crowdbridge_protocol import topics
-from pedestrian_node.crowd_host import CrowdHost
 from pedestrian_node.gait.biped import VZ, ZP, ZPD, Z
 from pedestrian_node.walker.balance import extrapolated_com
 
-H_NS = 10_000_000
 WALKERS = 8
 POINTS = ((0.0045, 0.7), (0.0045, 1.03), (0.0045, 1.5), (0.02, 0.8), (0.02, 0.9), (0.02, 1.03),
           (0.03, 0.8), (0.03, 0.9), (0.03, 1.03), (0.07, 1.0))
@@ -59,16 +53,7 @@ def main():
     rows = []
     for share in (float(x) for x in args.shares.split(',')):
         for amplitude, frequency in POINTS:
-            host = CrowdHost([topics.walker_name(i) for i in range(WALKERS)], sensing(share),
-                             np.zeros(WALKERS), np.full(WALKERS, np.inf), H_NS)
-            p = ch.characterise_point(host, SineMotion(amplitude, frequency), H_NS, 40.0, 10.0)
-            rows.append({'share': share, 'amplitude_m': amplitude, 'frequency_hz': frequency,
-                         'fallen': p.fallen, 'walkers': WALKERS,
-                         'damping_ns_per_m': p.damping_ns_per_m,
-                         'added_mass_kg': p.added_mass_kg})
-            print(f'share {share:g}: {amplitude * 1e3:g} mm {frequency:g} Hz: {p.fallen} of '
-                  f'{WALKERS} fell, c {p.damping_ns_per_m:+.0f} N s/m, '
-                  f'm {p.added_mass_kg:+.0f} kg', flush=True)
+            rows.append(characterised(sensing(share), amplitude, frequency, share=share))
     DOCS.mkdir(parents=True, exist_ok=True)
     (DOCS / 'xcom_frame.json').write_text(json.dumps(rows, indent=1) + '\n')
     lines = [f'`bench/xcom_frame.py`, {datetime.date.today()}, {platform.node()}. A prototype, '
