@@ -142,16 +142,17 @@ def test_treadmill_leg_work_balances_the_platform_work(treadmill):
 
 
 @pytest.mark.slow
-def test_free_speed_treadmill_optimum_is_no_dearer_than_any_fixed_speed():
+def test_free_speed_treadmill_optimum_is_no_dearer_than_any_fixed_speed(planar):
     free = optimize(Request('treadmill', stride_frequency=0.3, amplitude=0.07))
     assert free.success and free.structure.fixed_speed is False
     v = free.summary['speed']
     for speed in (v - 0.03, v + 0.03):
-        fixed = optimize(Request('treadmill', speed=speed, stride_frequency=0.3, amplitude=0.07))
-        assert fixed.success
+        # the optimum at a speed either side, continued from the free one
+        fixed = optimize(Request('treadmill', speed=speed, stride_frequency=0.3, amplitude=0.07),
+                         guess=free.w)
+        assert fixed.success and fixed.summary['speed'] == pytest.approx(speed)
         assert free.summary['cost_of_transport'] < fixed.summary['cost_of_transport']
     # a still treadmill at the planar optimum's stride frequency is the planar optimum
-    planar = optimize(Request('ground'))
     still = optimize(Request('treadmill', stride_frequency=planar.summary['stride_frequency'],
                              amplitude=0.0))
     assert still.summary['cost_of_transport'] == pytest.approx(
