@@ -79,6 +79,8 @@ class Envelope:
     min_height: np.ndarray
     max_lean: np.ndarray
     foot_correction: np.ndarray
+
+
 #: statistics of a completed stride, in this order (msgs_doc: /crowd/strides)
 STRIDE_FIELDS = topics.STRIDE_FIELDS
 
@@ -109,8 +111,8 @@ class WalkerCrowd:
     def __init__(self, controllers: list[Controller], gait_index: np.ndarray,
                  first_side: np.ndarray, initial_phase: np.ndarray,
                  balance: list[BalanceLaw] | None = None, margin: np.ndarray | None = None,
-                 policy=None, constants: dict[str, np.ndarray] | None = None,
-                 envelope: Envelope | None = None):
+                 policy=None, constants: dict[str, np.ndarray] | None = None, *,
+                 envelope: Envelope):
         """Walkers on their gaits; ``balance`` and ``margin`` their balance laws.
 
         ``balance``: each walker's law (default ``deck``); ``margin``: each
@@ -134,8 +136,6 @@ class WalkerCrowd:
         self.margin = np.zeros(n) if margin is None else np.asarray(margin, dtype=float)
         self.steps_early = np.array([b.steps_early for b in laws], dtype=bool)
         self.constants = dict(constants or {})
-        if envelope is None:
-            raise ValueError("a crowd needs its walkers' envelope (models/biped.py's table)")
         self.envelope = envelope
         self.stepped_early = np.zeros(n, dtype=bool)   # the step under way was cut short
         # each walker's nominal step and feedback (padded to 6 states: a still-ground
