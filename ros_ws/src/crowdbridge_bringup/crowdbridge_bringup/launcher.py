@@ -447,6 +447,7 @@ class Run:
         if rec is not None:
             _wait_or(rec, time.monotonic() + 30.0, signal.SIGINT)
             _wait_or(rec, time.monotonic() + 30.0, signal.SIGKILL)
+            _wait_or(rec, time.monotonic() + 5.0, signal.SIGKILL)   # reaped: its status known
             if rec.returncode != 0:
                 self.messages.append(f'crowd_recorder exited with {_status(rec.returncode)}')
 
@@ -521,7 +522,9 @@ def _wait_or(p, deadline, sig):
             pass
 
 
-def _status(code: int) -> str:
+def _status(code: int | None) -> str:
+    if code is None:
+        return 'no status (still running after SIGKILL)'
     if code < 0:
         try:
             return f'signal {signal.Signals(-code).name}'
