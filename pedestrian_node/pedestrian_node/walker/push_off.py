@@ -67,9 +67,7 @@ def law_transition(gait: NominalGait, law: BalanceLaw, x, push, margin):
 def law_step_map(gait: NominalGait, law: BalanceLaw, x, push, margin) -> np.ndarray:
     """The next pre-push-off state (4, k) from ``x`` after ``push``, the foot placed by ``law``."""
     s, new_foot = law_transition(gait, law, x, push, margin)
-    still = np.zeros(s.shape[1])
-    for _ in range(PLAN_INTERVALS):       # the walker's own stance (walker/stance.py)
-        s = stance.step(s, new_foot, still, gait.step_time / PLAN_INTERVALS)
+    s = stance.still_deck_steps(PLAN_INTERVALS)(s, new_foot, gait.step_time / PLAN_INTERVALS)
     return mirrored(s, new_foot, -1.0, False)
 
 

@@ -1,0 +1,237 @@
+"""CasADi expressions as compiled C functions over many columns, when a C compiler is here.
+
+:func:`.numpy_code.numpy_function` runs the model's equations on numpy rows,
+one numpy operation per instruction; on the few columns of a coupling step's
+heel-strikes (a dozen walkers), numpy's cost per operation, not the
+arithmetic, is the walker's cost.  :func:`compiled_function` turns the same
+CasADi ``SX`` function into C with CasADi's code generator, wraps it in a
+loop over the columns that reads and writes numpy's own strides, compiles it
+once with the system's C compiler (``cc``; the shared object is kept in
+``$XDG_CACHE_HOME/crowdbridge/kernels``, named by a hash of its source) and
+calls it through :mod:`ctypes`.
+
+**The same numbers.**  Only functions built from operations that IEEE 754
+rounds exactly (``+ - * /``, ``sqrt``, ``fabs``, negation, ``fmin``,
+``fmax``, constants) are compiled, and with ``-ffp-contract=off`` (no fused
+multiply-adds) and no ``-ffast-math``: each instruction is the same
+correctly rounded operation numpy does, in the same order, so a compiled
+function returns numpy's translation to the last bit (``fmin``/``fmax`` as
+numpy's ``minimum``/``maximum``, NaN in, NaN out).  ``tests/test_compiled_code.py``
+checks this on every kernel the walkers use.  A function with any other
+operation, no compiler, or ``CROWDBRIDGE_KERNELS=numpy`` in the environment:
+:func:`column_function` gives numpy's translation instead, with the same
+results, only slower.
+
+The calling convention is :func:`.numpy_code.numpy_function`'s: an argument
+of ``nnz`` entries as ``(nnz, n)`` rows (or ``(nnz,)``, the same for every
+column), a scalar one as a number or ``(n,)``; outputs ``(numel, n)``, a
+scalar one ``(n,)`` (``()`` from scalar arguments).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .numpy_code import numpy_function
+
+#: compiler flags: no contraction into fused multiply-adds, no fast math (numpy's roundings)
+FLAGS = ('-O2', '-fPIC', '-shared', '-ffp-contract=off', '-fno-fast-math')
+#: the CasADi operations whose C and numpy results are the same correctly rounded number
+EXACT = {'INPUT', 'OUTPUT', 'CONST', 'ADD', 'SUB', 'MUL', 'DIV', 'SQ', 'TWICE', 'NEG',
+         'SQRT', 'FABS', 'INV', 'FMIN', 'FMAX', 'ASSIGN'}
+#: the environment variable choosing the kernels: ``numpy`` for numpy's translation only
+KERNELS = 'CROWDBRIDGE_KERNELS'
+
+_OPS = {getattr(ca, name): name[3:] for name in dir(ca) if name.startswith('OP_')}
+# CasADi's C99 fmin/fmax return the number when one argument is NaN; numpy's the NaN
+_MINMAX = {'  return fmax(x, y);': '  return (x >= y || x != x) ? x : y;',
+           '  return fmin(x, y);': '  return (x <= y || x != x) ? x : y;'}
+
+
+def cache_dir() -> Path:
+    base = os.environ.get('XDG_CACHE_HOME') or Path.home() / '.cache'
+    return Path(base) / 'crowdbridge' / 'kernels'
+
+
+def column_function(function: ca.Function):
+    """``function`` over columns: compiled if it can be (:func:`compiled_function`), else numpy."""
+    compiled = compiled_function(function)
+    return compiled if compiled is not None else numpy_function(function)
+
+
+def is_compiled(f) -> bool:
+    """Whether ``f`` is a compiled function (:func:`compiled_function`'s) rather than numpy's."""
+    return isinstance(f, _Kernel)
+
+
+def compiled_function(function: ca.Function):
+    """A compiled C function computing ``function`` column by column, or None if it cannot be.
+
+    None also when the environment says ``CROWDBRIDGE_KERNELS=numpy``.
+    """
+    if not function.is_a('SXFunction'):
+        raise TypeError(f'{function.name()}: only SX functions compile here')
+    if os.environ.get(KERNELS, 'compiled') == 'numpy':
+        return None
+    inputs = function.sx_in()
+    f = ca.Function(function.name(), inputs,
+                    [ca.cse(ca.densify(e)) for e in function.call(inputs)])
+    if any(_OPS[f.instruction_id(k)] not in EXACT for k in range(f.n_instructions())):
+        return None
+    source = _source(f)
+    if source is None:
+        return None
+    library = _build(f.name(), source)
+    if library is None:
+        return None
+    return _Kernel(f, getattr(library, f'{f.name()}_columns'))
+
+
+def _source(f: ca.Function) -> str | None:
+    """C source of ``f`` and of ``NAME_columns``, its loop over strided columns."""
+    generator = ca.CodeGenerator(f.name(), {'with_header': False, 'casadi_real': 'double',
+                                            'casadi_int': 'long long int'})
+    generator.add(f)
+    code = generator.dump()
+    for c99, numpy_rule in _MINMAX.items():
+        code = code.replace(c99, numpy_rule)
+    if 'fmax(x, y)' in code or 'fmin(x, y)' in code:
+        return None                               # a CasADi whose min/max we do not know
+    n_in, n_out = f.n_in(), f.n_out()
+    nnz_in = [f.nnz_in(j) for j in range(n_in)]
+    nnz_out = [f.nnz_out(j) for j in range(n_out)]
+    off_in = np.concatenate([[0], np.cumsum(nnz_in)]).astype(int)
+    off_out = np.concatenate([[0], np.cumsum(nnz_out)]).astype(int)
+    gather = '\n'.join(
+        f'    for (e = 0; e < {nnz_in[i]}; ++e) '
+        f'x[{off_in[i]} + e] = in[{3 * i}][e * rs[{3 * i}] + j * cs[{3 * i}]];'
+        for i in range(n_in))
+    scatter = '\n'.join(
+        f'    for (e = 0; e < {nnz_out[o]}; ++e) '
+        f'out[{3 * o}][e * ors[{3 * o}] + j * ocs[{3 * o}]] = y[{off_out[o]} + e];'
+        for o in range(n_out))
+    wrapper = f'''
+#include <stdint.h>
+
+/* {f.name()} on n columns: argument i's entry e of column j at in_i[e * rs_i + j * cs_i]
+   (strides in doubles), given as triples (address, rs, cs); the same for the outputs */
+CASADI_SYMBOL_EXPORT int {f.name()}_columns(long long int n, const long long int* args) {{
+  const long long int* results = args + {3 * n_in};
+  const double* in[{3 * n_in}];
+  long long int rs[{3 * n_in}], cs[{3 * n_in}];
+  double* out[{3 * n_out}];
+  long long int ors[{3 * n_out}], ocs[{3 * n_out}];
+  double x[{max(off_in[-1], 1)}], y[{max(off_out[-1], 1)}];
+  const double* a[{max(f.sz_arg(), 1)}] = {{0}};
+  double* r[{max(f.sz_res(), 1)}] = {{0}};
+  long long int iw[{max(f.sz_iw(), 1)}];
+  double w[{max(f.sz_w(), 1)}];
+  long long int i, j, e;
+  for (i = 0; i < {n_in}; ++i) {{
+    in[3 * i] = (const double*) (uintptr_t) args[3 * i];
+    rs[3 * i] = args[3 * i + 1];
+    cs[3 * i] = args[3 * i + 2];
+    a[i] = x + (long long int[]){{{", ".join(map(str, off_in[:-1]))}}}[i];
+  }}
+  for (i = 0; i < {n_out}; ++i) {{
+    out[3 * i] = (double*) (uintptr_t) results[3 * i];
+    ors[3 * i] = results[3 * i + 1];
+    ocs[3 * i] = results[3 * i + 2];
+    r[i] = y + (long long int[]){{{", ".join(map(str, off_out[:-1]))}}}[i];
+  }}
+  for (j = 0; j < n; ++j) {{
+{gather}
+    if ({f.name()}(a, r, iw, w, 0)) return 1;
+{scatter}
+  }}
+  return 0;
+}}
+'''
+    return code + wrapper
+
+
+def _build(name: str, source: str):
+    """The shared object of ``source``: from the cache, else compiled into it (None: cannot)."""
+    compiler = shutil.which(os.environ.get('CC', 'cc'))
+    if compiler is None:
+        return None
+    key = hashlib.sha256('\n'.join([source, *FLAGS]).encode()).hexdigest()[:16]
+    directory = cache_dir()
+    library = directory / f'{name}_{key}.so'
+    try:
+        if not library.exists():
+            directory.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=directory) as tmp:
+                c_file, built = Path(tmp) / f'{name}.c', Path(tmp) / f'{name}.so'
+                c_file.write_text(source)
+                done = subprocess.run([compiler, *FLAGS, '-o', str(built), str(c_file), '-lm'],
+                                      capture_output=True, text=True)
+                if done.returncode != 0:
+                    print(f'crowdbridge: {name}: the C compiler failed, numpy instead:\n'
+                          f'{done.stderr[-500:]}', file=sys.stderr)
+                    return None
+                os.replace(built, library)       # atomic: processes building it at once
+        return ctypes.CDLL(str(library))
+    except OSError as exc:
+        print(f'crowdbridge: {name}: no compiled kernel ({exc}), numpy instead', file=sys.stderr)
+        return None
+
+
+class _Kernel:
+    """A compiled ``NAME_columns`` called with numpy arrays (numpy_function's convention)."""
+
+    def __init__(self, f: ca.Function, columns):
+        self.name = f.name()
+        self.nnz_in = [f.nnz_in(j) for j in range(f.n_in())]
+        self.numel_out = [f.numel_out(j) for j in range(f.n_out())]
+        columns.argtypes = [ctypes.c_longlong, ctypes.c_void_p]
+        columns.restype = ctypes.c_int
+        self.columns = columns
+        self.__doc__ = f'compiled C translation of the CasADi function {self.name!r}'
+
+    def __call__(self, *args):
+        if len(args) != len(self.nnz_in):
+            raise TypeError(f'{self.name} takes {len(self.nnz_in)} arguments, got {len(args)}')
+        args = [a if type(a) is np.ndarray and a.dtype == np.float64 else
+                np.asarray(a, dtype=float) for a in args]
+        n = shape = None
+        for a, nnz in zip(args, self.nnz_in, strict=True):
+            if nnz > 1 and a.ndim == 2:
+                n = a.shape[1]
+                shape = (n,)
+                break
+        if shape is None:                  # scalar arguments: () or (n,), as numpy broadcasts
+            shape = max((a.shape for a, nnz in zip(args, self.nnz_in, strict=True)
+                         if nnz == 1), key=len)
+            n = shape[0] if shape else 1
+        table = []
+        for j, (a, nnz) in enumerate(zip(args, self.nnz_in, strict=True)):
+            address = a.__array_interface__['data'][0]
+            if nnz > 1 and a.shape == (nnz, n):
+                table += [address, a.strides[0] >> 3, a.strides[1] >> 3]
+            elif nnz > 1 and a.shape == (nnz,):
+                table += [address, a.strides[0] >> 3, 0]
+            elif nnz == 1 and (a.size == 1 or a.shape[-1:] == (n,)) and a.ndim <= 2:
+                table += [address, 0, a.strides[-1] >> 3 if a.size > 1 else 0]
+            else:
+                raise ValueError(f'{self.name}: argument {j} of shape {a.shape} does not fit '
+                                 f'{nnz} rows over {n} columns')
+        outputs = []
+        for m in self.numel_out:
+            o = np.empty((m, *shape)) if m > 1 else np.empty(shape)
+            outputs.append(o)
+            table += [o.__array_interface__['data'][0], n if m > 1 else 0, 1]
+        table = np.array(table, dtype=np.int64)          # held until the call returns
+        if self.columns(n, table.ctypes.data):
+            raise RuntimeError(f'{self.name}: the compiled function failed')
+        return outputs[0] if len(outputs) == 1 else tuple(outputs)
