@@ -187,6 +187,23 @@ def test_a_stride_table_is_the_joint_trajectory_rclpy_reads():
     assert deserialize_message(stride_message(0, 'h', []), JointTrajectory).joint_names == []
 
 
+@pytest.mark.parametrize('walkers', [1, 2, 3])
+@pytest.mark.parametrize('host', ['h', 'host_0', 'host_007'])
+def test_a_stride_table_reads_back_whatever_its_names_do_to_the_alignment(walkers, host):
+    # the points after the first are written as one block: true only if each starts
+    # 4 bytes past a multiple of 8, whatever the lengths of the names before them
+    from crowdbridge_protocol import topics
+    from pedestrian_node.host import stride_message
+    k = len(topics.STRIDE_FIELDS)
+    rows = np.random.default_rng(walkers).normal(size=(walkers, k))
+    for extra in range(8):
+        strides = [('w' * (1 + extra + i), rows[i]) for i in range(walkers)]
+        msg = deserialize_message(stride_message(1, host, strides), JointTrajectory)
+        assert list(msg.joint_names) == [name for name, _ in strides]
+        assert [list(p.positions) for p in msg.points] == rows.T.tolist()
+        assert all(p.time_from_start.sec == p.time_from_start.nanosec == 0 for p in msg.points)
+
+
 def test_a_scene_marker_array_written_as_cdr_is_what_rclpy_reads():
     from rclpy.serialization import deserialize_message
     from visualization_msgs.msg import Marker, MarkerArray

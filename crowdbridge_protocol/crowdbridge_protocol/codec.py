@@ -49,6 +49,7 @@ int32 sec, uint32 nanosec time_from_start``.
 
 from __future__ import annotations
 
+import functools
 import struct
 from dataclasses import dataclass
 
@@ -373,7 +374,9 @@ def encode_table(stamp_ns: int, frame_id: str, names, table) -> bytes:
 
     ``table`` is (len(names), k): k points, each with the positions of every
     name and no velocities, accelerations, efforts or time.  Written as CDR
-    directly: rclpy's conversion of k points cost ~0.35 ms a message.
+    directly: rclpy's conversion of k points cost ~0.35 ms a message.  The
+    points after the first are one numpy array of bytes: each starts 4 bytes
+    past a multiple of 8, so its positions need no padding.
     """
     table = np.asarray(table, dtype='<f8')
     if table.ndim != 2 or table.shape[0] != len(names):
@@ -383,17 +386,34 @@ def encode_table(stamp_ns: int, frame_id: str, names, table) -> bytes:
     t.buf.extend(_STAMP.pack(sec, nanosec))
     t.string(frame_id)
     t.u32(len(names))
-    for name in names:
-        t.string(name)
-    t.u32(table.shape[1])
-    for column in table.T:
-        at = t.float64s(len(column))
-        t.buf[at:at + 8 * len(column)] = column.tobytes()
-        for _ in range(3):                       # velocities, accelerations, effort
-            t.float64s(0)
-        t.u32(0)                                 # time_from_start.sec
-        t.u32(0)                                 # time_from_start.nanosec
+    t.buf.extend(b''.join(map(_aligned_string, names)))
+    rows, k = table.shape
+    t.u32(k)
+    for column in table.T[:1 if rows else k]:    # the first point (every point if empty)
+        _table_point(t, column)
+    if rows and k > 1:
+        points = np.zeros((k - 1, 4 + 8 * rows + 20), dtype=np.uint8)
+        points[:, :4] = np.frombuffer(_U32.pack(rows), dtype=np.uint8)
+        points[:, 4:4 + 8 * rows] = table.T[1:].copy().view(np.uint8)
+        t.buf.extend(points.tobytes())
     return bytes(t.buf)
+
+
+@functools.lru_cache(maxsize=65536)
+def _aligned_string(s: str) -> bytes:
+    """A CDR string starting at a multiple of 4, padded to the next (walker names, cached)."""
+    data = s.encode() + b'\0'
+    return _U32.pack(len(data)) + data + bytes(-len(data) % 4)
+
+
+def _table_point(t: _Template, column) -> None:
+    """One ``JointTrajectoryPoint`` of ``encode_table``: ``column`` its positions."""
+    at = t.float64s(len(column))
+    t.buf[at:at + 8 * len(column)] = column.tobytes()
+    for _ in range(3):                           # velocities, accelerations, effort
+        t.float64s(0)
+    t.u32(0)                                     # time_from_start.sec
+    t.u32(0)                                     # time_from_start.nanosec
 
 
 #: marker types the scene uses (visualization_msgs/Marker)
