@@ -144,6 +144,20 @@ def test_characterise_recovers_a_linear_walkers_damping_and_mass(frequency):
     assert point.added_mass_std_kg == pytest.approx(m.std(), rel=1e-6)
 
 
+def test_a_grid_shared_among_processes_gives_the_same_points_in_grid_order():
+    from crowdbridge_bringup import characterise_cli, scenario
+    s = scenario.load(scenario.SCENARIOS / 'biped.yaml').with_overrides(
+        pedestrians=2, per_process=2, walkers={'balance': 'hof'})
+    make, h_ns = characterise_cli.host_for(s, phases=2)
+    heard = []
+    grid = ((0.6, 1.03, 1.4), (0.01,))
+    alone = ch.characterise(make, *grid, h_ns, 12.0, 2.0)
+    shared = ch.characterise(make, *grid, h_ns, 12.0, 2.0, progress=heard.append, jobs=2)
+    assert [p.row() for p in shared] == [p.row() for p in alone]
+    assert [p.frequency_hz for p in shared] == [0.6, 1.03, 1.4]
+    assert sorted(p.frequency_hz for p in heard) == [0.6, 1.03, 1.4]
+
+
 def points(c_of_f, m_of_f, frequencies=(0.5, 0.75, 1.0, 1.25, 1.5), amplitude=0.005):
     return [ch.Point(f, amplitude, c_of_f(f), 0.0, m_of_f(f), 0.0, 10, 0, math.nan, math.nan)
             for f in frequencies]
@@ -193,6 +207,7 @@ def test_characterise_json_has_a_row_per_point_and_the_predicted_crowd(tmp_path)
     (['--amplitudes', '0.01,0'], 'deck amplitude 0.0 m must be > 0 m'),
     (['--amplitudes', 'x'], 'takes comma-separated numbers'),
     (['--phases', '0'], '--phases must be >= 1'),
+    (['--jobs', '0'], '--jobs must be >= 1'),
 ])
 def test_bad_characterisations(tmp_path, args, message):
     out = tmp_path / 'c'

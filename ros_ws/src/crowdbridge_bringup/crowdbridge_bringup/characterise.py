@@ -25,7 +25,9 @@ added mass.  Pure: no ROS (the walkers are the nodes' own models).
 from __future__ import annotations
 
 import math
+import multiprocessing
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -136,25 +138,56 @@ def characterise_point(host: CrowdHost, motion: SineMotion, h_ns: int, duration:
 def characterise(make_host: Callable[[SineMotion], tuple[CrowdHost, np.ndarray | None]],
                  frequencies: Sequence[float], amplitudes: Sequence[float], h_ns: int,
                  duration: float, transient: float,
-                 progress: Callable[[Point], None] | None = None) -> list[Point]:
+                 progress: Callable[[Point], None] | None = None, jobs: int = 1) -> list[Point]:
     """Every (frequency, amplitude) of the grid, each with fresh walkers from ``make_host``.
 
     ``make_host(motion)`` gives the host and each walker's body (or None).
+    ``jobs`` > 1: the points shared among that many forked processes (each
+    point's walkers are its own, so the points are the same; ``progress``
+    hears of them as they end, the list is in grid order).
     """
     check_grid(frequencies, amplitudes)
-    points = []
-    for f in frequencies:
-        for a in amplitudes:
-            motion = SineMotion(a, f)
-            host, bodies = make_host(motion)
-            try:
-                point = characterise_point(host, motion, h_ns, duration, transient, bodies)
-            finally:
-                host.model.close()
-            points.append(point)
+    grid = [(f, a) for f in frequencies for a in amplitudes]
+    task = (make_host, h_ns, duration, transient)
+    if jobs <= 1 or len(grid) == 1:
+        points = []
+        for f, a in grid:
+            points.append(_grid_point(task, f, a))
+            if progress is not None:
+                progress(points[-1])
+        return points
+    done = {}
+    context = multiprocessing.get_context('fork')      # make_host is a closure: inherited
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_worker,
+                             initargs=task) as pool:
+        futures = {pool.submit(_point_in_worker, f, a): (f, a) for f, a in grid}
+        for future in as_completed(futures):
+            done[futures[future]] = point = future.result()
             if progress is not None:
                 progress(point)
-    return points
+    return [done[key] for key in grid]
+
+
+def _grid_point(task, frequency: float, amplitude: float) -> Point:
+    make_host, h_ns, duration, transient = task
+    motion = SineMotion(amplitude, frequency)
+    host, bodies = make_host(motion)
+    try:
+        return characterise_point(host, motion, h_ns, duration, transient, bodies)
+    finally:
+        host.model.close()
+
+
+_TASK = None        # a worker's (make_host, h_ns, duration, transient), set as it starts
+
+
+def _worker(*task) -> None:
+    global _TASK
+    _TASK = task
+
+
+def _point_in_worker(frequency: float, amplitude: float) -> Point:
+    return _grid_point(_TASK, frequency, amplitude)
 
 
 def check_grid(frequencies: Sequence[float], amplitudes: Sequence[float]) -> None:

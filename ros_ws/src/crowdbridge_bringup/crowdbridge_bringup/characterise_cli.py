@@ -76,6 +76,9 @@ def add_parser(sub, positive_int, number) -> None:
     p.add_argument('--onset', action='store_true',
                    help='also co-simulate the onset on the scenario\'s deck: the smallest crowd '
                         'whose 10 mm push grows over the first minute, by bisection (5 %%)')
+    p.add_argument('--jobs', type=positive_int, default=1, metavar='J',
+                   help='grid points walked at once, in J processes (default 1; the same '
+                        'numbers whatever J)')
     p.add_argument('--out', type=Path, help='output directory (default runs/characterise)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
 
@@ -137,6 +140,8 @@ def cmd_characterise(args) -> int:
                                'motion_frequency': f})
     if args.phases < 1:
         raise ParameterError(f'--phases must be >= 1, got {args.phases}')
+    if args.jobs < 1:
+        raise ParameterError(f'--jobs must be >= 1, got {args.jobs}')
     make, h_ns = host_for(s, args.phases)
     total = len(args.frequencies) * len(args.amplitudes)
     done = []
@@ -150,7 +155,7 @@ def cmd_characterise(args) -> int:
                   file=sys.stderr, flush=True)
 
     points = ch.characterise(make, args.frequencies, args.amplitudes, h_ns, args.duration,
-                             args.transient, progress)
+                             args.transient, progress, jobs=args.jobs)
     deck = s.deck_parameters()
     try:
         critical = ch.critical_crowd(points, deck)
