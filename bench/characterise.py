@@ -32,7 +32,9 @@ from crowdbridge_bringup import characterise_cli, scenario
 from crowdbridge_bringup.walker_figures import balance_spec, law_label
 from crowdbridge_protocol import topics
 from pedestrian_node.crowd_host import CrowdHost
+from pedestrian_node.gait.compiled_code import is_compiled
 from pedestrian_node.models.pendulum import PendulumCrowd, hof_response
+from pedestrian_node.walker import stance
 
 FREQUENCIES = (0.3, 0.45, 0.6, 0.75, 0.9, 1.03, 1.2, 1.4, 1.6, 1.8)
 AMPLITUDES = (0.0045, 0.01, 0.02, 0.03, 0.05)
@@ -40,9 +42,9 @@ DOCS = Path(__file__).resolve().parent.parent / 'docs' / 'figures'
 
 
 def biped_law(law, walkers, duration, frequencies=FREQUENCIES, amplitudes=AMPLITUDES,
-              **overrides):
+              jobs=2, **overrides):
     """``walkers`` bodies of the biped crowd on ``law`` (and walker ``overrides``), 4 phases
-    each, over the grid: (points, wall seconds, the deck's parameters)."""
+    each, over the grid in ``jobs`` processes: (points, wall seconds, the deck's parameters)."""
     base = scenario.load(scenario.SCENARIOS / 'biped.yaml')
     s = base.with_overrides(pedestrians=walkers, per_process=walkers,
                             walkers={'balance': law, **overrides})
@@ -54,9 +56,13 @@ def biped_law(law, walkers, duration, frequencies=FREQUENCIES, amplitudes=AMPLIT
                                                       f'{p.amplitude_m * 1e3:g} mm: c '
                                                       f'{p.damping_ns_per_m:+.0f} m '
                                                       f'{p.added_mass_kg:+.0f} fell {p.fallen}',
-                                                      flush=True))
+                                                      flush=True), jobs=jobs)
     seconds = time.perf_counter() - t0
     return points, seconds, s.deck_parameters()
+
+
+def kernels():
+    return 'compiled C' if is_compiled(stance.step) else 'numpy'
 
 
 def pendulum(duration):
@@ -92,6 +98,8 @@ def main():
                          '(push_off; the default is planned)')
     ap.add_argument('--walkers', type=int, default=10)
     ap.add_argument('--duration', type=float, default=60.0)
+    ap.add_argument('--jobs', type=int, default=2,
+                    help='grid points at once (default 2: the target is on 2 cores)')
     ap.add_argument('--replot', action='store_true',
                     help='the figure and the section again from the shipped JSON, not running')
     args = ap.parse_args()
@@ -109,7 +117,8 @@ def main():
                                        'walkers': args.walkers, 'duration_s': args.duration}
         for spec in args.laws.split(','):
             law, push = balance_spec(spec)
-            points, seconds, deck = biped_law(law, args.walkers, args.duration, **push)
+            points, seconds, deck = biped_law(law, args.walkers, args.duration,
+                                              jobs=args.jobs, **push)
             law = law_label(spec)
             curves[law] = points
             crit = ch.critical_crowd(points, deck)
@@ -129,7 +138,8 @@ def main():
              f'm), the planar gait, on a sine deck: {len(FREQUENCIES)} frequencies '
              f'{FREQUENCIES[0]}-{FREQUENCIES[-1]} Hz x {len(AMPLITUDES)} amplitudes '
              f'{AMPLITUDES[0] * 1e3:g}-{AMPLITUDES[-1] * 1e3:g} mm, {args.duration:g} s a point '
-             '(10 s transient), h = 10 ms. Target: one law\'s grid <= 5 min.', '',
+             f'(10 s transient), h = 10 ms, {args.jobs} grid points at once, stance kernels '
+             f'{kernels()}. Target: one law\'s grid <= 5 min.', '',
              '| balance | grid wall s | c at 1.03 Hz, 4.5 mm (N s/m) | m (kg) | points with '
              'falls | predicted critical crowd, Millennium point deck |',
              '|---|---|---|---|---|---|']

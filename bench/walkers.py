@@ -10,7 +10,11 @@ directly), walker physics and bookkeeping only.  Co-simulation:
 bridge's own summary (discovery excluded).
 
     python bench/walkers.py [--sizes 1,100,1000,3000] [--seconds 20]
-        [--balance LAW] [--push-off feedback] [--treadmill A_M,F_HZ]
+        [--balance LAW] [--push-off feedback] [--treadmill A_M,F_HZ] [--repeat K]
+
+``--repeat K`` runs each size K times, in-process and co-simulated in turn,
+and reports the median and the best: this machine's speed drifts by up to
+2x within an hour (a shared virtual machine), so one run says little.
 
 Report the falls with the speed: a fallen walker costs nothing, so a crowd
 that sways its free deck and falls runs fast (1000 walkers on ``hof`` do).
@@ -21,6 +25,7 @@ import datetime
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -31,6 +36,8 @@ from results import write_section
 
 from crowdbridge_bringup import reference, scenario
 from crowdbridge_bringup.scenario import SCENARIOS
+from pedestrian_node.gait.compiled_code import is_compiled
+from pedestrian_node.walker import stance
 
 BIN = Path(sys.executable).parent
 
@@ -81,6 +88,12 @@ def over_ros(n, seconds, domain):
             'fallen': summary['walkers_fallen']}
 
 
+def kernels():
+    """Which stance kernels the walkers run on: compiled C, or numpy's translation."""
+    return ('compiled C' if is_compiled(stance.step)
+            else 'numpy (no C compiler, or CROWDBRIDGE_KERNELS=numpy)')
+
+
 def treadmill(text):
     """``A_M,F_HZ`` -> (amplitude m >= 0, frequency Hz > 0)."""
     try:
@@ -103,26 +116,43 @@ def main():
                          "feedback's (changes nothing for deck and body)")
     ap.add_argument('--treadmill', metavar='A_M,F_HZ', type=treadmill,
                     help='a prescribed sine deck (0,1 holds it still); default the free deck')
+    ap.add_argument('--repeat', type=int, default=1, metavar='K',
+                    help='runs per size (median and best reported)')
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error(f'--repeat must be at least 1, got {args.repeat}')
     global BALANCE, PUSH_OFF, TREADMILL
     BALANCE, PUSH_OFF = args.balance, args.push_off
     TREADMILL = args.treadmill
     sizes = [int(x) for x in args.sizes.split(',')]
     rows = []
     for i, n in enumerate(sizes):
-        proc = in_process(n, args.seconds)
-        ros = over_ros(n, args.seconds, 60 + i)
-        row = {'n': n, 'in_steps': proc['steps_per_s'], 'in_rtf': proc['steps_per_s'] / 100,
-               'us_per_walker': 1e6 / proc['steps_per_s'] / n,
-               'ros_steps': ros['steps_per_s'], 'ros_rtf': ros['rtf'],
-               'walker_s': ros['rtf'] * n, 'discovery': ros['discovery_s'],
-               'fallen': f"{proc['fallen']} / {ros['fallen']}"}
+        procs, roses = [], []
+        for k in range(args.repeat):
+            procs.append(in_process(n, args.seconds))
+            roses.append(over_ros(n, args.seconds, 60 + i))
+            if args.repeat > 1:
+                print(f'N = {n:5d}, run {k + 1}/{args.repeat}: in-process '
+                      f"{procs[-1]['steps_per_s']:7.0f} steps/s, co-simulation "
+                      f"{roses[-1]['steps_per_s']:6.0f} steps/s", flush=True)
+        proc_steps = [p['steps_per_s'] for p in procs]
+        ros_steps = [r['steps_per_s'] for r in roses]
+        in_steps = statistics.median(proc_steps)
+        co_steps = statistics.median(ros_steps)
+        row = {'n': n, 'in_steps': in_steps, 'in_best': max(proc_steps),
+               'in_rtf': in_steps / 100, 'us_per_walker': 1e6 / in_steps / n,
+               'ros_steps': co_steps, 'ros_best': max(ros_steps), 'ros_rtf': co_steps / 100,
+               'walker_s': co_steps / 100 * n,
+               'discovery': statistics.median(r['discovery_s'] for r in roses),
+               'fallen': f"{procs[-1]['fallen']} / {roses[-1]['fallen']}"}
         rows.append(row)
         print(f"N = {n:5d}: in-process {row['in_steps']:7.0f} steps/s ({row['in_rtf']:5.1f}x, "
               f"{row['us_per_walker']:6.2f} us per walker per step); recorded co-simulation "
               f"{row['ros_steps']:6.0f} steps/s ({row['ros_rtf']:5.1f}x real time, "
               f"{row['walker_s']:8.0f} walker-s per wall-s), discovery {row['discovery']:.1f} s, "
-              f"fallen (in-process / co-simulation) {row['fallen']}",
+              f"fallen (in-process / co-simulation) {row['fallen']}"
+              + (f"; best of {args.repeat}: {row['in_best']:.0f} / {row['ros_best']:.0f} "
+                 'steps/s' if args.repeat > 1 else ''),
               flush=True)
     big = [r for r in rows if r['n'] >= 100]
     slope = ''
@@ -147,8 +177,9 @@ def main():
         '(`scenarios/biped.yaml`: mass N(75, 10) kg, leg length N(0.95, 0.07) m, random phases) '
         f'replaying the planar optimum, balance law {BALANCE}, push-off {PUSH_OFF}, '
         f'on {deck}, {args.seconds:g} simulated s, '
-        'h = 10 ms, one host '
-        'process per 1000 walkers. In-process: the reference loop (walker physics and '
+        f'h = 10 ms, one host process per 1000 walkers, stance kernels {kernels()}, '
+        f'{"one run" if args.repeat == 1 else f"median of {args.repeat} runs (best in brackets)"}'
+        '. In-process: the reference loop (walker physics and '
         'bookkeeping). Co-simulation: `crowdbridge run`, recorded, steps/s from the bridge '
         '(discovery excluded). Target: 1000 walkers at >= 5x real time (5,000 walker-s per '
         'wall-s; Belykh et al. 2021\'s walker-level code does 320-460 here).', '',
@@ -157,9 +188,12 @@ def main():
         '| fallen (in-process / co-simulation) |',
         '|---|---|---|---|---|---|---|---|---|']
     for r in rows:
-        lines.append(f"| {r['n']} | {r['in_steps']:.0f} | {r['in_rtf']:.1f} | "
-                     f"{r['us_per_walker']:.2f} | {r['ros_steps']:.0f} | {r['ros_rtf']:.1f} | "
-                     f"{r['walker_s']:.0f} | {r['discovery']:.1f} | {r['fallen']} |")
+        in_best, ros_best = ((f" ({r['in_best']:.0f})", f" ({r['ros_best']:.0f})")
+                             if args.repeat > 1 else ('', ''))
+        lines.append(f"| {r['n']} | {r['in_steps']:.0f}{in_best} | {r['in_rtf']:.1f} | "
+                     f"{r['us_per_walker']:.2f} | {r['ros_steps']:.0f}{ros_best} | "
+                     f"{r['ros_rtf']:.1f} | {r['walker_s']:.0f} | {r['discovery']:.1f} | "
+                     f"{r['fallen']} |")
     lines += ['', slope]
     name = 'walkers' if BALANCE == 'deck' else f'walkers_{BALANCE}'
     name += '' if PUSH_OFF == 'planned' else f'_{PUSH_OFF}'
