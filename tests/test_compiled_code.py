@@ -54,6 +54,12 @@ def test_every_exact_operation_compiles_to_numpys_numbers_nan_included():
         np.testing.assert_array_equal(compiled(view, scal[::3])[0], translated(view, scal[::3])[0])
         np.testing.assert_array_equal(compiled(cols[:, :1], scal[:1])[1],
                                       translated(cols[:, :1], scal[:1])[1])
+        # reversed, and a float64 field of a packed record array (strides not of doubles)
+        np.testing.assert_array_equal(compiled(cols[:, ::-1], scal[::-1])[0],
+                                      translated(cols[:, ::-1], scal[::-1])[0])
+        packed = np.zeros(40, dtype=[('flag', 'u1'), ('a', '<f8')])
+        packed['a'] = scal
+        np.testing.assert_array_equal(compiled(cols, packed['a'])[0], translated(cols, scal)[0])
 
 
 @needs_cc

@@ -204,6 +204,8 @@ class _Kernel:
             raise TypeError(f'{self.name} takes {len(self.nnz_in)} arguments, got {len(args)}')
         args = [a if type(a) is np.ndarray and a.dtype == np.float64 else
                 np.asarray(a, dtype=float) for a in args]
+        args = [np.ascontiguousarray(a) if any(s % 8 for s in a.strides) else a
+                for a in args]                   # strides the kernel counts in doubles
         n = shape = None
         for a, nnz in zip(args, self.nnz_in, strict=True):
             if nnz > 1 and a.ndim == 2:
