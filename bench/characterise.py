@@ -32,7 +32,6 @@ from crowdbridge_bringup import characterise_cli, scenario
 from crowdbridge_bringup.walker_figures import balance_spec, law_label
 from crowdbridge_protocol import topics
 from pedestrian_node.crowd_host import CrowdHost
-from pedestrian_node.gait.compiled_code import is_compiled
 from pedestrian_node.models.pendulum import PendulumCrowd, hof_response
 from pedestrian_node.walker import stance
 
@@ -59,10 +58,6 @@ def biped_law(law, walkers, duration, frequencies=FREQUENCIES, amplitudes=AMPLIT
                                                       flush=True), jobs=jobs)
     seconds = time.perf_counter() - t0
     return points, seconds, s.deck_parameters()
-
-
-def kernels():
-    return 'compiled C' if is_compiled(stance.step) else 'numpy'
 
 
 def pendulum(duration):
@@ -103,6 +98,8 @@ def main():
     ap.add_argument('--replot', action='store_true',
                     help='the figure and the section again from the shipped JSON, not running')
     args = ap.parse_args()
+    if args.jobs < 1:
+        ap.error(f'--jobs must be at least 1, got {args.jobs}')
     path = DOCS / 'characterisation.json'
     if args.replot:
         out = json.loads(path.read_text())
@@ -139,7 +136,7 @@ def main():
              f'{FREQUENCIES[0]}-{FREQUENCIES[-1]} Hz x {len(AMPLITUDES)} amplitudes '
              f'{AMPLITUDES[0] * 1e3:g}-{AMPLITUDES[-1] * 1e3:g} mm, {args.duration:g} s a point '
              f'(10 s transient), h = 10 ms, {args.jobs} grid points at once, stance kernels '
-             f'{kernels()}. Target: one law\'s grid <= 5 min.', '',
+             f'{stance.kernels()}. Target: one law\'s grid <= 5 min.', '',
              '| balance | grid wall s | c at 1.03 Hz, 4.5 mm (N s/m) | m (kg) | points with '
              'falls | predicted critical crowd, Millennium point deck |',
              '|---|---|---|---|---|---|']

@@ -36,7 +36,6 @@ from results import write_section
 
 from crowdbridge_bringup import reference, scenario
 from crowdbridge_bringup.scenario import SCENARIOS
-from pedestrian_node.gait.compiled_code import is_compiled
 from pedestrian_node.walker import stance
 
 BIN = Path(sys.executable).parent
@@ -86,12 +85,6 @@ def over_ros(n, seconds, domain):
     return {'steps_per_s': summary['steps_per_second'], 'rtf': summary['real_time_factor'],
             'discovery_s': summary['discovery_seconds'], 'total_s': total,
             'fallen': summary['walkers_fallen']}
-
-
-def kernels():
-    """Which stance kernels the walkers run on: compiled C, or numpy's translation."""
-    return ('compiled C' if is_compiled(stance.step)
-            else 'numpy (no C compiler, or CROWDBRIDGE_KERNELS=numpy)')
 
 
 def treadmill(text):
@@ -177,7 +170,7 @@ def main():
         '(`scenarios/biped.yaml`: mass N(75, 10) kg, leg length N(0.95, 0.07) m, random phases) '
         f'replaying the planar optimum, balance law {BALANCE}, push-off {PUSH_OFF}, '
         f'on {deck}, {args.seconds:g} simulated s, '
-        f'h = 10 ms, one host process per 1000 walkers, stance kernels {kernels()}, '
+        f'h = 10 ms, one host process per 1000 walkers, stance kernels {stance.kernels()}, '
         f'{"one run" if args.repeat == 1 else f"median of {args.repeat} runs (best in brackets)"}'
         '. In-process: the reference loop (walker physics and '
         'bookkeeping). Co-simulation: `crowdbridge run`, recorded, steps/s from the bridge '

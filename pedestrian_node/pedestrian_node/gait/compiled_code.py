@@ -112,47 +112,34 @@ def _source(f: ca.Function) -> str | None:
     nnz_out = [f.nnz_out(j) for j in range(n_out)]
     off_in = np.concatenate([[0], np.cumsum(nnz_in)]).astype(int)
     off_out = np.concatenate([[0], np.cumsum(nnz_out)]).astype(int)
-    gather = '\n'.join(
-        f'    for (e = 0; e < {nnz_in[i]}; ++e) '
-        f'x[{off_in[i]} + e] = in[{3 * i}][e * rs[{3 * i}] + j * cs[{3 * i}]];'
-        for i in range(n_in))
-    scatter = '\n'.join(
-        f'    for (e = 0; e < {nnz_out[o]}; ++e) '
-        f'out[{3 * o}][e * ors[{3 * o}] + j * ocs[{3 * o}]] = y[{off_out[o]} + e];'
-        for o in range(n_out))
+    # table row k = (address, row stride, column stride): the inputs', then the outputs'
+    def element(k):
+        return (f'((double*) (uintptr_t) t[{3 * k}])'
+                f'[e * t[{3 * k + 1}] + j * t[{3 * k + 2}]]')
+    setup = [f'  a[{i}] = x + {off_in[i]};' for i in range(n_in)]
+    setup += [f'  r[{o}] = y + {off_out[o]};' for o in range(n_out)]
+    gather = [f'    for (e = 0; e < {nnz_in[i]}; ++e) x[{off_in[i]} + e] = {element(i)};'
+              for i in range(n_in)]
+    scatter = [f'    for (e = 0; e < {nnz_out[o]}; ++e) {element(n_in + o)} = y[{off_out[o]} + e];'
+               for o in range(n_out)]
+    newline = '\n'
     wrapper = f'''
 #include <stdint.h>
 
-/* {f.name()} on n columns: argument i's entry e of column j at in_i[e * rs_i + j * cs_i]
-   (strides in doubles), given as triples (address, rs, cs); the same for the outputs */
-CASADI_SYMBOL_EXPORT int {f.name()}_columns(long long int n, const long long int* args) {{
-  const long long int* results = args + {3 * n_in};
-  const double* in[{3 * n_in}];
-  long long int rs[{3 * n_in}], cs[{3 * n_in}];
-  double* out[{3 * n_out}];
-  long long int ors[{3 * n_out}], ocs[{3 * n_out}];
+/* {f.name()} on n columns.  t: a row (address, rs, cs) per input, then per output;
+   entry e of column j of that argument is at address[e * rs + j * cs] (in doubles). */
+CASADI_SYMBOL_EXPORT int {f.name()}_columns(long long int n, const long long int* t) {{
   double x[{max(off_in[-1], 1)}], y[{max(off_out[-1], 1)}];
   const double* a[{max(f.sz_arg(), 1)}] = {{0}};
   double* r[{max(f.sz_res(), 1)}] = {{0}};
   long long int iw[{max(f.sz_iw(), 1)}];
   double w[{max(f.sz_w(), 1)}];
-  long long int i, j, e;
-  for (i = 0; i < {n_in}; ++i) {{
-    in[3 * i] = (const double*) (uintptr_t) args[3 * i];
-    rs[3 * i] = args[3 * i + 1];
-    cs[3 * i] = args[3 * i + 2];
-    a[i] = x + (long long int[]){{{", ".join(map(str, off_in[:-1]))}}}[i];
-  }}
-  for (i = 0; i < {n_out}; ++i) {{
-    out[3 * i] = (double*) (uintptr_t) results[3 * i];
-    ors[3 * i] = results[3 * i + 1];
-    ocs[3 * i] = results[3 * i + 2];
-    r[i] = y + (long long int[]){{{", ".join(map(str, off_out[:-1]))}}}[i];
-  }}
+  long long int j, e;
+{newline.join(setup)}
   for (j = 0; j < n; ++j) {{
-{gather}
+{newline.join(gather)}
     if ({f.name()}(a, r, iw, w, 0)) return 1;
-{scatter}
+{newline.join(scatter)}
   }}
   return 0;
 }}

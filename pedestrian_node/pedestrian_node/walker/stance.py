@@ -29,7 +29,7 @@ import functools
 import casadi as ca
 
 from ..gait import biped
-from ..gait.compiled_code import column_function, compiled_function
+from ..gait.compiled_code import column_function, compiled_function, is_compiled
 from ..gait.numpy_code import numpy_function
 
 #: a platform the walker's impulses cannot move (k, b, mu)
@@ -118,3 +118,8 @@ step.__doc__ = """``step(s, foot, deck_acceleration, dt)``: one classical RK4 st
 over ``dt`` (per walker), the deck's acceleration held."""
 platform_step.__doc__ = """``platform_step(s, foot, platform, dt)``: one RK4 step of stance on the
 platform ``(k, b, mu)`` (the design model's, per column)."""
+
+
+def kernels() -> str:
+    """What the stance runs on, for a bench's or a log's line: ``compiled C`` or ``numpy``."""
+    return 'compiled C' if is_compiled(step) else 'numpy'
