@@ -101,6 +101,25 @@ def test_an_inexact_operation_or_the_environment_keeps_numpys_translation(monkey
     np.testing.assert_array_equal(g(np.arange(3.0)), 4 * np.arange(3.0))
 
 
+def test_nonsense_in_the_kernels_variable_is_refused_by_the_entry_scripts(domain, tmp_path,
+                                                                        monkeypatch):
+    from conftest import run_crowdbridge
+    monkeypatch.setenv(compiled_code.KERNELS, 'fast')
+    with pytest.raises(ValueError, match="must be compiled or numpy, got 'fast'"):
+        compiled_code.kernels_setting()
+    out = tmp_path / 'run'
+    r = run_crowdbridge('run', '--pedestrians', '2', '--duration', '1', '--record', out,
+                        '--no-progress', timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == ("crowdbridge run: error: CROWDBRIDGE_KERNELS must be compiled "
+                                "or numpy, got 'fast'")
+    assert not out.exists()
+    host = subprocess.run([os.path.join(os.path.dirname(sys.executable), 'pedestrian_node')],
+                          capture_output=True, text=True, timeout=120)
+    assert host.returncode != 0
+    assert "pedestrian_node: error: CROWDBRIDGE_KERNELS must be compiled or numpy" in host.stderr
+
+
 @needs_cc
 def test_a_broken_compiler_says_so_and_numpy_takes_over(tmp_path, monkeypatch, capsys):
     broken = tmp_path / 'cc'

@@ -48,6 +48,7 @@ from crowdbridge_protocol.span import Span, SpanError, crossings_from
 from crowdbridge_protocol.spinning import StopRequest, SubscriptionSpinner, leave_after_readers
 
 from .crowd_host import CrowdHost
+from .gait.compiled_code import kernels_setting
 from .models import model_class
 from .parameters import HOST_PARAMETERS, REOPTIMISE_PARAMETERS
 
@@ -282,6 +283,11 @@ def resolve_message(t_ns: int, host: str, resolves) -> DiagnosticArray:
 
 def main(argv=None):
     """Entry script ``pedestrian_node``: one host process."""
+    try:
+        kernels_setting()
+    except ValueError as exc:
+        print(f'pedestrian_node: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_PARAMETER
     qos.use_fastdds_profile()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()

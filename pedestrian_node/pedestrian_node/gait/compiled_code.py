@@ -49,8 +49,9 @@ FLAGS = ('-O2', '-fPIC', '-shared', '-ffp-contract=off', '-fno-fast-math')
 #: the CasADi operations whose C and numpy results are the same correctly rounded number
 EXACT = {'INPUT', 'OUTPUT', 'CONST', 'ADD', 'SUB', 'MUL', 'DIV', 'SQ', 'TWICE', 'NEG',
          'SQRT', 'FABS', 'INV', 'FMIN', 'FMAX', 'ASSIGN'}
-#: the environment variable choosing the kernels: ``numpy`` for numpy's translation only
+#: the environment variable choosing the kernels, and what it may say (the first: unset)
 KERNELS = 'CROWDBRIDGE_KERNELS'
+KERNEL_CHOICES = ('compiled', 'numpy')
 
 _OPS = {getattr(ca, name): name[3:] for name in dir(ca) if name.startswith('OP_')}
 # CasADi's C99 fmin/fmax return the number when one argument is NaN; numpy's the NaN
@@ -69,6 +70,18 @@ def column_function(function: ca.Function):
     return compiled if compiled is not None else numpy_function(function)
 
 
+def kernels_setting() -> str:
+    """``CROWDBRIDGE_KERNELS``: ``compiled`` (also when unset) or ``numpy``; ValueError else.
+
+    The entry scripts check it first and refuse a run on anything else; the
+    kernels themselves never fail on it (anything but ``compiled``: numpy).
+    """
+    value = os.environ.get(KERNELS, KERNEL_CHOICES[0])
+    if value not in KERNEL_CHOICES:
+        raise ValueError(f'{KERNELS} must be {" or ".join(KERNEL_CHOICES)}, got {value!r}')
+    return value
+
+
 def is_compiled(f) -> bool:
     """Whether ``f`` is a compiled function (:func:`compiled_function`'s) rather than numpy's."""
     return isinstance(f, _Kernel)
@@ -77,11 +90,12 @@ def is_compiled(f) -> bool:
 def compiled_function(function: ca.Function):
     """A compiled C function computing ``function`` column by column, or None if it cannot be.
 
-    None also when the environment says ``CROWDBRIDGE_KERNELS=numpy``.
+    None also when the environment says ``CROWDBRIDGE_KERNELS=numpy`` (or anything but
+    ``compiled``: :func:`kernels_setting`).
     """
     if not function.is_a('SXFunction'):
         raise TypeError(f'{function.name()}: only SX functions compile here')
-    if os.environ.get(KERNELS, 'compiled') == 'numpy':
+    if os.environ.get(KERNELS, KERNEL_CHOICES[0]) != 'compiled':
         return None
     inputs = function.sx_in()
     f = ca.Function(function.name(), inputs,

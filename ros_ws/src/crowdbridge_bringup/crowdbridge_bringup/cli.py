@@ -24,6 +24,7 @@ from pathlib import Path
 
 from crowdbridge_protocol import topics
 from crowdbridge_protocol.parameters import ParameterError
+from pedestrian_node.gait.compiled_code import kernels_setting
 from pedestrian_node.gait.errors import GaitError, GaitFileError
 
 from . import characterise_cli, optimize_cli
@@ -390,6 +391,14 @@ def cmd_sweep(args) -> int:
                  progress=not args.no_progress)
 
 
+def _check_environment() -> None:
+    """The environment a run reads: nonsense in it is bad input like a bad flag."""
+    try:
+        kernels_setting()
+    except ValueError as exc:
+        raise ParameterError(str(exc)) from None
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -398,6 +407,7 @@ def main(argv=None) -> int:
                 'characterise': characterise_cli.cmd_characterise, 'check': cmd_check,
                 'keystore': cmd_keystore}
     try:
+        _check_environment()
         return commands[args.command](args)
     except BAD_INPUT as exc:
         print(f'crowdbridge {args.command}: error: {exc}', file=sys.stderr)
