@@ -103,9 +103,8 @@ class _Template:
         return offset
 
     def string(self, s: str) -> None:
-        data = s.encode() + b'\0'
-        self.u32(len(data))
-        self.buf.extend(data)
+        self._at(4)
+        self.buf.extend(_cdr_string(s))
 
     def float64s(self, n: int) -> int:
         """A sequence of ``n`` float64 (zeros); returns where its values start."""
@@ -402,8 +401,14 @@ def encode_table(stamp_ns: int, frame_id: str, names, table) -> bytes:
 @functools.lru_cache(maxsize=65536)
 def _aligned_string(s: str) -> bytes:
     """A CDR string starting at a multiple of 4, padded to the next (walker names, cached)."""
+    data = _cdr_string(s)
+    return data + bytes(-len(data) % 4)
+
+
+def _cdr_string(s: str) -> bytes:
+    """A CDR string: its length with the NUL (uint32), its UTF-8 bytes, the NUL."""
     data = s.encode() + b'\0'
-    return _U32.pack(len(data)) + data + bytes(-len(data) % 4)
+    return _U32.pack(len(data)) + data
 
 
 def _table_point(t: _Template, column) -> None:
