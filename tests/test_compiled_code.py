@@ -168,3 +168,48 @@ print(hashlib.sha256(run.deck.tobytes() + strides.tobytes()).hexdigest(), len(st
         digests.append(done.stdout.split())
     assert digests[0] == digests[1]
     assert list((tmp_path / 'crowdbridge' / 'kernels').glob('stance_step_*.so'))
+
+
+@pytest.mark.parametrize('kernels', ['compiled', 'numpy'])
+def test_the_planned_step_map_in_one_call_is_its_steps_one_after_the_other(kernels, monkeypatch):
+    """push_off.law_step_map, composed into one function, against its steps run one by one
+    (push-off, Hof's foot, heel-strike, stance, as the walkers ran them before), bit for bit."""
+    if kernels == 'compiled' and compiled_code.shutil.which('cc') is None:
+        pytest.skip('no C compiler')
+    from pedestrian_node.gait.biped import VZ, ZP, ZPD, X, Y, Z
+    from pedestrian_node.models.biped import controller
+    from pedestrian_node.walker import balance, push_off, stance
+    from pedestrian_node.walker.cycle import full_state, mirrored
+    monkeypatch.setenv(compiled_code.KERNELS, kernels)
+    gait, law = controller('planar').gait, balance.law('hof')
+    step_map = push_off._step_map.__wrapped__(law, push_off.PLAN_INTERVALS)
+    assert compiled_code.is_compiled(step_map) == (kernels == 'compiled')
+    rng = np.random.default_rng(5)
+    k = 400
+    margin = rng.uniform(0.005, 0.05, k)
+    x = push_off.law_fixed_point(gait, law, margin) * (1 + rng.normal(0.0, 0.2, (4, k)))
+    x[3, :20] += 2.0                                   # too fast sideways: no foot to place
+    push, side, dt = rng.uniform(0.0, 0.3, k), -1.0, gait.step_time / push_off.PLAN_INTERVALS
+    s, _, _ = stance.push_off(full_state(*x), np.zeros((2, k)), push)
+    zf = law.foot_placement(s[Z] - s[ZP], s[VZ] - s[ZPD], np.full(k, side), margin)
+    reach = 1.0 - s[Y] ** 2 - (s[Z] - zf - s[ZP]) ** 2
+    ok = reach > 0.0
+    foot = np.array([s[X] + np.sqrt(np.where(ok, reach, 0.0)), zf])
+    s = np.array(stance.heel_strike(s, foot)[0])
+    s[8:] = 0.0
+    expected = mirrored(stance.still_deck_steps(push_off.PLAN_INTERVALS)(s, foot, dt), foot,
+                        -1.0, False)
+    got, got_reach = step_map(x, push, margin, side, dt)
+    assert 0 < (~ok).sum() < k // 4
+    assert got[:, ok].tobytes() == expected[:, ok].tobytes()
+    assert got_reach.tobytes() == reach.tobytes()
+    assert np.isnan(push_off.law_step_map(gait, law, x, push, margin)[:, ~ok]).all()
+
+
+def test_as_written_builds_what_it_is_told_and_restores_casadis_simplification():
+    from pedestrian_node.gait.numpy_code import as_written
+    a, y = ca.SX.sym('a'), ca.SX.sym('y')
+    assert str((a / y) * y) == 'a'                     # CasADi's own: a rounding lost
+    with as_written():
+        assert str((a / y) * y) == '((a/y)*y)'
+    assert ca.GlobalOptions.getSimplificationOnTheFly()

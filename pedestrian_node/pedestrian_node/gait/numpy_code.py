@@ -18,6 +18,8 @@ back as ``(numel, n)``; a scalar output as ``(n,)`` (``()`` from scalar argument
 
 from __future__ import annotations
 
+import contextlib
+
 import casadi as ca
 import numpy as np
 
@@ -28,6 +30,25 @@ _BINARY = {'ADD': '{} + {}', 'SUB': '{} - {}', 'MUL': '{} * {}', 'DIV': '{} / {}
 _UNARY = {'SQ': '{0} * {0}', 'TWICE': '2.0 * {}', 'NEG': '-{}', 'SQRT': 'np.sqrt({})',
           'FABS': 'np.abs({})', 'SIN': 'np.sin({})', 'COS': 'np.cos({})', 'EXP': 'np.exp({})',
           'LOG': 'np.log({})', 'INV': '1.0 / {}'}
+
+
+@contextlib.contextmanager
+def as_written():
+    """CasADi builds expressions exactly as written inside this block: no simplification.
+
+    On the fly CasADi simplifies what it builds, ``(a / y) * y`` to ``a`` and
+    ``(a + b) - a`` to ``b``: right in exact arithmetic, a rounding away from
+    what numpy computes.  A function composed of others (their instructions
+    already simplified as each was built) keeps their instructions, in order,
+    where it is built and translated in here: numpy's numbers when those
+    functions ran one after the other, to the last bit.
+    """
+    before = ca.GlobalOptions.getSimplificationOnTheFly()
+    ca.GlobalOptions.setSimplificationOnTheFly(False)
+    try:
+        yield
+    finally:
+        ca.GlobalOptions.setSimplificationOnTheFly(before)
 
 
 def numpy_function(function: ca.Function):

@@ -24,13 +24,18 @@ deck gaits keep the feedback's push-off.
 
 from __future__ import annotations
 
+import functools
+
+import casadi as ca
 import numpy as np
 
-from ..gait.biped import VZ, ZP, ZPD, X, Y, Z
+from ..gait.biped import VX, VZ, ZP, ZPD, J, X, Y, Z
+from ..gait.compiled_code import column_function
 from ..gait.errors import GaitError
+from ..gait.numpy_code import as_written
 from . import stance
 from .balance import BalanceLaw
-from .cycle import NominalGait, full_state, mirrored
+from .cycle import NominalGait
 from .design import EPS, nominal_pre_push_off
 
 #: RK4 steps of the planned stance (numerical; the design's fixed points take 60)
@@ -42,33 +47,62 @@ PUSH_STEP = 1e-4
 MAX_PUSH = 0.5
 
 
-def law_transition(gait: NominalGait, law: BalanceLaw, x, push, margin):
-    """Push-off ``push`` from ``x``, the new foot placed by ``law``, the plastic heel-strike.
+def law_step_map(gait: NominalGait, law: BalanceLaw, x, push, margin) -> np.ndarray:
+    """The next pre-push-off state (4, k) from ``x`` after ``push``, the foot placed by ``law``.
 
     Columns: ``x`` (4, k) just before push-off, ``push`` and ``margin`` (k,);
-    still ground.  Returns the stance state just after heel-strike (10, k) and
-    the new foot (2, k); NaN in the columns whose new foot cannot be placed.
+    still ground.  NaN in the columns whose new foot cannot be placed (the leg
+    cannot reach the deck there).
     """
-    x = np.asarray(x, dtype=float)
-    k = x.shape[1]
-    s, _, _ = stance.push_off(full_state(*x[:4]), np.zeros((2, k)), push)
-    side = np.full(k, -1.0 if gait.next_foot[1] <= 0.0 else 1.0)   # mirrored: stance side +1
-    zf = law.foot_placement(s[Z] - s[ZP], s[VZ] - s[ZPD], side, margin)
-    reach = 1.0 - s[Y] ** 2 - (s[Z] - zf - s[ZP]) ** 2
-    ok = reach > 0.0
-    new_foot = np.array([s[X] + np.sqrt(np.where(ok, reach, 0.0)), zf])
-    s, _, _, _ = stance.heel_strike(s, new_foot)
-    s = np.array(s, dtype=float)
-    s[8:] = 0.0
-    s[:, ~ok] = np.nan
-    return s, new_foot
+    side = -1.0 if gait.next_foot[1] <= 0.0 else 1.0     # mirrored: stance side +1
+    out, reach = _step_map(law, PLAN_INTERVALS)(x, push, margin, side,
+                                                 gait.step_time / PLAN_INTERVALS)
+    out[:, ~(reach > 0.0)] = np.nan
+    return out
 
 
-def law_step_map(gait: NominalGait, law: BalanceLaw, x, push, margin) -> np.ndarray:
-    """The next pre-push-off state (4, k) from ``x`` after ``push``, the foot placed by ``law``."""
-    s, new_foot = law_transition(gait, law, x, push, margin)
-    s = stance.still_deck_steps(PLAN_INTERVALS)(s, new_foot, gait.step_time / PLAN_INTERVALS)
-    return mirrored(s, new_foot, -1.0, False)
+@functools.cache
+def _step_map(law: BalanceLaw, intervals: int):
+    """``law_step_map`` as one function of columns, compiled where it can be.
+
+    ``(x, push, margin, side, dt) -> (x_next, reach)``: from the mirrored
+    state ``x`` just before push-off (the stance foot at the origin, the deck
+    still), the push-off along the leg (:func:`.stance.push_off`), the new foot
+    where ``law`` puts it on the ``side`` it goes to, the plastic heel-strike
+    there (:func:`.stance.heel_strike`), ``intervals`` RK4 steps of ``dt``
+    (:func:`.stance.still_deck_steps`) and the mirrored state again, on the new
+    foot's side; ``reach`` is the new leg's squared forward reach (the foot
+    is placed only where it is positive).  The steps are the walkers' own
+    functions and the lines between them are :func:`.cycle.full_state` and
+    :func:`.cycle.mirrored` as numpy computes them, composed as written
+    (:func:`..gait.numpy_code.as_written`): the same numbers as those steps
+    run one after the other, to the last bit, in one call.
+    """
+    stance.still_deck_steps(intervals)                   # builds (and keeps) its function
+    push_off = stance.casadi_function('push_off')
+    heel_strike = stance.casadi_function('heel_strike')
+    stance_steps = stance.casadi_function(f'still_stance_{intervals}')
+    with as_written():
+        x = ca.SX.sym('x', 4)
+        push, margin, side, dt = (ca.SX.sym(n) for n in ('push', 'margin', 'side', 'dt'))
+        rx, rz, vx, vz = (x[j] for j in range(4))
+        # cycle.full_state, its stance foot and the deck at 0
+        y = ca.sqrt(ca.fmax(1.0 - rx * rx - rz * rz, 0.0))
+        s = ca.vertcat(0.0 + rx, y, 0.0 + rz, vx, -(vx * rx + vz * rz) / y, 0.0 + vz,
+                       0.0, 0.0, 0.0, 0.0)
+        s = push_off(s, ca.DM.zeros(2), push)[0]
+        zf = law.foot_placement(s[Z] - s[ZP], s[VZ] - s[ZPD], side, margin)
+        ahead = s[Z] - zf - s[ZP]
+        reach = 1.0 - s[Y] * s[Y] - ahead * ahead
+        foot = ca.vertcat(s[X] + ca.sqrt(ca.fmax(reach, 0.0)), zf)
+        s = heel_strike(s, foot)[0]
+        s = ca.vertcat(s[:J], 0.0, 0.0)                 # the new stance's costs from 0
+        s = stance_steps(s, foot, 0.0, dt)
+        # cycle.mirrored on the new foot, whose side is -1
+        x_next = ca.vertcat(s[X] - foot[0], -1.0 * (s[Z] - foot[1] - s[ZP]), s[VX],
+                            -1.0 * (s[VZ] - s[ZPD]))
+        return column_function(ca.Function(f'{law.name}_step_map_{intervals}',
+                                           [x, push, margin, side, dt], [x_next, reach]))
 
 
 def law_fixed_point(gait: NominalGait, law: BalanceLaw, margin) -> np.ndarray:

@@ -33,7 +33,20 @@ from ..gait.compiled_code import column_function, compiled_function, is_compiled
 from ..gait.numpy_code import numpy_function
 
 #: a platform the walker's impulses cannot move (k, b, mu)
-_UNMOVED = (0.0, 0.0, 0.0)
+UNMOVED = (0.0, 0.0, 0.0)
+
+#: the CasADi functions the kernels below run, by name (:func:`casadi_function`)
+_FUNCTIONS: dict[str, ca.Function] = {}
+
+
+def casadi_function(name: str) -> ca.Function:
+    """The CasADi function kernel ``name`` of this module runs (to compose it into another)."""
+    return _FUNCTIONS[name]
+
+
+def _kept(function: ca.Function) -> ca.Function:
+    _FUNCTIONS[function.name()] = function
+    return function
 
 
 def _translated():
@@ -45,17 +58,17 @@ def _translated():
     platform = ca.SX.sym('platform', len(biped.PLATFORM))    # k, b, mu (the design model)
     r, v_rel = biped.leg(s, foot)
     e = r / biped.norm(r)
-    pushed, work = biped.impulse(s, foot, _UNMOVED, push)
-    heel = biped.heel_strike_impulse(s, foot, _UNMOVED)
-    struck, _ = biped.impulse(s, foot, _UNMOVED, ca.fmax(heel, 0.0))
+    pushed, work = biped.impulse(s, foot, UNMOVED, push)
+    heel = biped.heel_strike_impulse(s, foot, UNMOVED)
+    struck, _ = biped.impulse(s, foot, UNMOVED, ca.fmax(heel, 0.0))
 
     # a few dozen instructions: numpy's call costs less than a compiled one's (~15 us)
     def few(name, inputs, outputs):
-        return numpy_function(ca.Function(name, inputs, outputs))
+        return numpy_function(_kept(ca.Function(name, inputs, outputs)))
 
     # a hundred and more: compiled where there is a C compiler
     def many(name, inputs, outputs):
-        return column_function(ca.Function(name, inputs, outputs))
+        return column_function(_kept(ca.Function(name, inputs, outputs)))
 
     return (
         few('leg', [s, foot], [r, v_rel]),
@@ -82,7 +95,7 @@ def rk4_steps(name, inputs, rhs, count=1):
     end = s
     for _ in range(count):
         end = biped.rk4(lambda tau, x: rhs(x), end, dt)
-    compiled = compiled_function(ca.Function(name, inputs, [end]))
+    compiled = compiled_function(_kept(ca.Function(name, inputs, [end])))
     if compiled is not None:
         return compiled
     translated = numpy_function(ca.Function(f'{name}_rhs', [s, foot, deck], [rhs(s)]))
