@@ -132,6 +132,16 @@ def test_a_broken_compiler_says_so_and_numpy_takes_over(tmp_path, monkeypatch, c
 
 
 @needs_cc
+def test_kernels_that_would_misread_numpys_arrays_are_not_used(monkeypatch, capsys):
+    x = ca.SX.sym('x')
+    f = ca.Function('layout', [x], [3 * x])
+    assert compiled_code.is_compiled(compiled_function(f))       # numpy's layout, as read
+    monkeypatch.setattr(compiled_code, '_reads_numpy', lambda library: False)
+    assert compiled_function(f) is None
+    assert 'not laid out as the kernels read them' in capsys.readouterr().err
+
+
+@needs_cc
 def test_arguments_of_the_wrong_shape_are_refused_not_read_past_their_end():
     x = ca.SX.sym('x', 3)
     a = ca.SX.sym('a')

@@ -8,7 +8,11 @@ CasADi ``SX`` function into C with CasADi's code generator, wraps it in a
 loop over the columns that reads and writes numpy's own strides, compiles it
 once with the system's C compiler (``cc``; the shared object is kept in
 ``$XDG_CACHE_HOME/crowdbridge/kernels``, named by a hash of its source) and
-calls it through :mod:`ctypes`.
+calls it through :mod:`ctypes`.  The arrays go to C as they are and the C
+reads their addresses and strides from numpy's array object (its ABI, which
+numpy's own inline accessors read; checked once per kernel against what
+numpy says, else numpy's translation runs): asking numpy for each address
+from Python cost more than the arithmetic on a heel-strike's dozen columns.
 
 **The same numbers.**  Only functions built from operations that IEEE 754
 rounds exactly (``+ - * /``, ``sqrt``, ``fabs``, negation, ``fmin``,
@@ -108,7 +112,23 @@ def compiled_function(function: ca.Function):
     library = _build(f.name(), source)
     if library is None:
         return None
-    return _Kernel(f, getattr(library, f'{f.name()}_columns'))
+    if not _reads_numpy(library):
+        print(f'crowdbridge: {f.name()}: numpy arrays are not laid out as the kernels read '
+              'them, numpy instead', file=sys.stderr)
+        return None
+    return _Kernel(f, getattr(library, f'{f.name()}_arrays'))
+
+
+_DOUBLE = np.dtype(np.float64)
+
+
+def _reads_numpy(library) -> bool:
+    """Whether the library's ``numpy_layout`` reads a strided view as numpy describes it."""
+    view = np.zeros((4, 6))[1::2, ::-3]
+    out = np.zeros(6, dtype=np.int64)
+    library.numpy_layout.argtypes = [ctypes.py_object, ctypes.c_void_p]
+    library.numpy_layout(view, out.ctypes.data)
+    return out.tolist() == [view.__array_interface__['data'][0], 2, *view.shape, *view.strides]
 
 
 def _source(f: ca.Function) -> str | None:
@@ -136,9 +156,11 @@ def _source(f: ca.Function) -> str | None:
               for i in range(n_in)]
     scatter = [f'    for (e = 0; e < {nnz_out[o]}; ++e) {element(n_in + o)} = y[{off_out[o]} + e];'
                for o in range(n_out)]
+    nnz = nnz_in + nnz_out
+    arrays = ', '.join(f'const void* o{k}' for k in range(len(nnz)))
+    rows = [f'  numpy_row(t + {3 * k}, o{k}, {nnz[k]});' for k in range(len(nnz))]
     newline = '\n'
-    wrapper = f'''
-#include <stdint.h>
+    wrapper = _NUMPY_ROW + f'''
 
 /* {f.name()} on n columns.  t: a row (address, rs, cs) per input, then per output;
    entry e of column j of that argument is at address[e * rs + j * cs] (in doubles). */
@@ -157,8 +179,52 @@ CASADI_SYMBOL_EXPORT int {f.name()}_columns(long long int n, const long long int
   }}
   return 0;
 }}
+
+/* {f.name()} on numpy arrays: the table of {f.name()}_columns from the arrays themselves. */
+CASADI_SYMBOL_EXPORT int {f.name()}_arrays(long long int n, {arrays}) {{
+  long long int t[{3 * (n_in + n_out)}];
+{newline.join(rows)}
+  return {f.name()}_columns(n, t);
+}}
 '''
     return code + wrapper
+
+
+#: C: numpy's array object as its ABI lays it out (the start of ``PyArrayObject_fields``,
+#: which numpy's own inline accessors read), and the table row of one argument from it
+_NUMPY_ROW = '''
+#include <stdint.h>
+
+typedef struct {
+  intptr_t refcount; void* type;                       /* PyObject_HEAD */
+  char* data; int nd; intptr_t* dimensions; intptr_t* strides;
+} numpy_array;
+
+/* (address, row stride, column stride) of an argument of nnz rows, in doubles: (nnz, n)
+   or (nnz,) for nnz > 1; (n,), a number or (1, n) for one row. */
+static void numpy_row(long long int* t, const void* object, int nnz) {
+  const numpy_array* a = (const numpy_array*) object;
+  long long int size = 1;
+  int d;
+  for (d = 0; d < a->nd; ++d) size *= a->dimensions[d];
+  t[0] = (long long int) (uintptr_t) a->data;
+  t[1] = (a->nd == 2 || (a->nd == 1 && nnz > 1)) ? a->strides[0] / 8 : 0;
+  t[2] = size == 1 ? 0 : a->nd == 2 ? a->strides[1] / 8 : (a->nd == 1 && nnz == 1) ?
+         a->strides[0] / 8 : 0;
+}
+
+/* what numpy_row reads of an array, to check the layout once: data, nd, dims, strides */
+CASADI_SYMBOL_EXPORT void numpy_layout(const void* object, long long int* out) {
+  const numpy_array* a = (const numpy_array*) object;
+  int d;
+  out[0] = (long long int) (uintptr_t) a->data;
+  out[1] = a->nd;
+  for (d = 0; d < a->nd && d < 2; ++d) {
+    out[2 + d] = a->dimensions[d];
+    out[4 + d] = a->strides[d];
+  }
+}
+'''
 
 
 def _build(name: str, source: str):
@@ -189,21 +255,21 @@ def _build(name: str, source: str):
 
 
 class _Kernel:
-    """A compiled ``NAME_columns`` called with numpy arrays (numpy_function's convention)."""
+    """A compiled ``NAME_arrays`` called with numpy arrays (numpy_function's convention)."""
 
-    def __init__(self, f: ca.Function, columns):
+    def __init__(self, f: ca.Function, arrays):
         self.name = f.name()
         self.nnz_in = [f.nnz_in(j) for j in range(f.n_in())]
         self.numel_out = [f.numel_out(j) for j in range(f.n_out())]
-        columns.argtypes = [ctypes.c_longlong, ctypes.c_void_p]
-        columns.restype = ctypes.c_int
-        self.columns = columns
+        arrays.argtypes = [ctypes.c_longlong] + [ctypes.py_object] * (f.n_in() + f.n_out())
+        arrays.restype = ctypes.c_int
+        self.arrays = arrays
         self.__doc__ = f'compiled C translation of the CasADi function {self.name!r}'
 
     def __call__(self, *args):
         if len(args) != len(self.nnz_in):
             raise TypeError(f'{self.name} takes {len(self.nnz_in)} arguments, got {len(args)}')
-        args = [a if type(a) is np.ndarray and a.dtype == np.float64 else
+        args = [a if type(a) is np.ndarray and a.dtype is _DOUBLE else
                 np.asarray(a, dtype=float) for a in args]
         args = [np.ascontiguousarray(a) if any(s % 8 for s in a.strides) else a
                 for a in args]                   # strides the kernel counts in doubles
@@ -217,24 +283,12 @@ class _Kernel:
             shape = max((a.shape for a, nnz in zip(args, self.nnz_in, strict=True)
                          if nnz == 1), key=len)
             n = shape[0] if shape else 1
-        table = []
         for j, (a, nnz) in enumerate(zip(args, self.nnz_in, strict=True)):
-            address = a.__array_interface__['data'][0]
-            if nnz > 1 and a.shape == (nnz, n):
-                table += [address, a.strides[0] >> 3, a.strides[1] >> 3]
-            elif nnz > 1 and a.shape == (nnz,):
-                table += [address, a.strides[0] >> 3, 0]
-            elif nnz == 1 and (a.size == 1 or a.shape[-1:] == (n,)) and a.ndim <= 2:
-                table += [address, 0, a.strides[-1] >> 3 if a.size > 1 else 0]
-            else:
+            if not (a.shape in ((nnz, n), (nnz,)) if nnz > 1 else
+                    (a.size == 1 or a.shape[-1:] == (n,)) and a.ndim <= 2):
                 raise ValueError(f'{self.name}: argument {j} of shape {a.shape} does not fit '
                                  f'{nnz} rows over {n} columns')
-        outputs = []
-        for m in self.numel_out:
-            o = np.empty((m, *shape)) if m > 1 else np.empty(shape)
-            outputs.append(o)
-            table += [o.__array_interface__['data'][0], n if m > 1 else 0, 1]
-        table = np.array(table, dtype=np.int64)          # held until the call returns
-        if self.columns(n, table.ctypes.data):
+        outputs = [np.empty((m, *shape)) if m > 1 else np.empty(shape) for m in self.numel_out]
+        if self.arrays(n, *args, *outputs):
             raise RuntimeError(f'{self.name}: the compiled function failed')
         return outputs[0] if len(outputs) == 1 else tuple(outputs)
