@@ -430,7 +430,8 @@ class WalkerCrowd:
         ok = reach >= 0.0
         xf = se[X] + np.sqrt(np.where(ok, reach, 0.0))
         new_foot = np.array([xf, zf])
-        step = np.linalg.norm(new_foot - self.swing_from[:, ev], axis=0)
+        apart = new_foot - self.swing_from[:, ev]
+        step = np.sqrt(np.add.reduce(apart * apart, axis=0))    # np.linalg.norm's, axis 0
         self.swing[ev] += metabolic.swing(1.0, 1.0) * (step / self.step_time[ev]) ** 2
         self.swing_from[:, ev] = foot
         self.foot[:, ev] = new_foot
