@@ -32,6 +32,8 @@ from pathlib import Path
 
 from results import write_section
 
+from pedestrian_node.walker.balance import LAWS
+
 ROOT = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent
 REFERENCE = '699112b'          # session 6: 1000 walkers at 6.6x real time, recorded
@@ -66,6 +68,11 @@ def main():
     if args.rounds < 1:
         ap.error(f'--rounds must be at least 1, got {args.rounds}')
     laws = args.laws.split(',')
+    unknown = [law for law in laws if law not in LAWS]
+    if unknown:
+        ap.error(f'unknown balance law(s) {", ".join(unknown)}; known: {", ".join(LAWS)}')
+    if not args.seconds > 0:
+        ap.error(f'--seconds must be > 0, got {args.seconds:g}')
     with tempfile.TemporaryDirectory() as tmp:
         tree = Path(tmp) / 'reference'
         made = subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', str(tree),
