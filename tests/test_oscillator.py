@@ -74,6 +74,23 @@ def test_order_parameter():
     assert order_parameter([0.0, math.pi]) < 1e-15
 
 
+def test_the_phase_sum_is_the_same_however_the_batches_come_and_it_is_read():
+    """Batch by batch, read between batches or only at the end: the sum of exp(i phase)."""
+    from crowdbridge_protocol.order import PhaseSum
+    rng = np.random.default_rng(3)
+    batches = [rng.uniform(0, 2 * math.pi, k) for k in (5, 1, 12, 7)]
+    at_end, read_between = PhaseSum(), PhaseSum()
+    for k, b in enumerate(batches):
+        at_end.add(b)
+        read_between.add(b)
+        assert read_between.order_parameter == pytest.approx(
+            order_parameter(np.concatenate(batches[:k + 1])), abs=1e-14)
+    assert at_end.count == read_between.count == 25
+    assert at_end.total == read_between.total
+    assert at_end.total == pytest.approx(np.exp(1j * np.concatenate(batches)).sum(), abs=1e-12)
+    assert math.isnan(PhaseSum().order_parameter)
+
+
 def test_unknown_model_is_refused_by_name():
     with pytest.raises(ValueError, match='known models: biped, oscillator'):
         model_class('energy_optimal_v0')

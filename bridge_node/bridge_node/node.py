@@ -113,7 +113,8 @@ class BridgeNode(Node):
                                                qos.profile(topics.ORDER))
         self._order_msg = JointState(name=['order_parameter'], position=[0.0])
         self._phases, self._phase_count_total = PhaseSum(), 0
-        self.order = (-1, float('nan'))        # (step time ns, R) of the last complete step
+        # (step time ns, phases) of the last complete step: R is taken when published
+        self.order = (-1, PhaseSum())
         # taken serialised: the reader decodes a host's names only when they change
         self.batch_reader = ForceBatchReader()
         self.batch_sub = self.create_subscription(
@@ -232,7 +233,7 @@ class BridgeNode(Node):
             self.scene_pub.publish(frame)
             if self.order[0] >= 0 and self._phase_count_total:
                 topics.ns_to_stamp(self.order[0], self._order_msg.header.stamp)
-                self._order_msg.position = [self.order[1]]
+                self._order_msg.position = [self.order[1].order_parameter]
                 self.order_pub.publish(self._order_msg)
         topics.ns_to_stamp(deck.t_ns, self._clock_msg.clock)
         self.clock_pub.publish(self._clock_msg)
@@ -248,7 +249,7 @@ class BridgeNode(Node):
         """The step is complete: advance the deck and send the next state."""
         self.master.stop_requested = self.stop_requested
         if self._phases.count:
-            self.order = (self.master.t_ns, self._phases.order_parameter)
+            self.order = (self.master.t_ns, self._phases)
             self._phase_count_total += self._phases.count
         self._phases = PhaseSum()
         self.master.complete_step()

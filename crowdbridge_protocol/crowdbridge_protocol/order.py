@@ -15,18 +15,34 @@ import numpy as np
 
 
 class PhaseSum:
-    """``sum exp(i phase)`` and the count, added batch by batch."""
+    """``sum exp(i phase)`` and the count, added batch by batch.
 
-    __slots__ = ('count', 'total')
+    The sum is taken when it is asked for (:attr:`total`), batch by batch in
+    the order they were added: the bridge, which publishes R only with its
+    scene frames, pays for the exponentials then and not in its coupling
+    step (~50-70 us for 1000 walkers, on the lockstep's critical path).
+    """
+
+    __slots__ = ('_batches', '_total', 'count')
 
     def __init__(self):
-        self.total = 0j
+        self._batches = []
+        self._total = 0j
         self.count = 0
 
     def add(self, phases) -> None:
+        """Add a batch of phases (rad); the array is kept, not copied: do not change it."""
         phases = np.asarray(phases, dtype=float)
-        self.total += complex(np.exp(1j * phases).sum())
+        self._batches.append(phases)
         self.count += phases.size
+
+    @property
+    def total(self) -> complex:
+        """``sum exp(i phase)`` over the phases added."""
+        for phases in self._batches:
+            self._total += complex(np.exp(1j * phases).sum())
+        self._batches.clear()
+        return self._total
 
     @property
     def order_parameter(self) -> float:
