@@ -112,6 +112,33 @@ def test_the_momentum_bound_is_the_walkers_weight_over_the_step_and_a_speed_chan
     assert [e.who for e in ok] == ['/crowd/ped_0001']
 
 
+def test_a_batch_is_taken_whole_only_when_no_answer_breaks_a_rule():
+    """``admits_batch``, the critical path's one-pass check, against the rules answer by answer."""
+    rng = np.random.default_rng(7)
+    n = 12
+    rules = answers.AnswerRules.of(np.full(n, 70.0), np.arange(n) == 5, 0.01, 3.0)
+    unbounded = answers.AnswerRules.of(np.full(n, 70.0), np.zeros(n, dtype=bool), 0.01, 1e308)
+    specials = [np.nan, np.inf, -np.inf, 1e12, 1e308, -1e308, 0.0]
+    taken = 0
+    for trial in range(400):
+        slots = rng.choice([k for k in range(n) if k != 5], size=6, replace=False)
+        if trial % 7 == 0:
+            slots[rng.integers(6)] = rng.choice([-1, 5])   # unknown, or the foreign walker
+        c, i = rng.normal(0, 300, 6), rng.normal(0, 300, 6)
+        if trial % 3 == 0:
+            (c if trial % 2 else i)[rng.integers(6)] = rng.choice(specials)
+        for r in (rules, unbounded):
+            whole = r.admits_batch(slots, c, i, 0.01)
+            known = (slots >= 0).all() and not r.foreign[slots[slots >= 0]].any()
+            clean = known and all(b is None for b in r.broken(slots, c, i, 0.01))
+            if whole:
+                assert clean
+            elif known and np.isfinite(c + i).all():
+                assert not clean                 # only an overflow may go the long way
+            taken += whole
+    assert taken > 300                           # the common batch goes the short way
+
+
 def test_the_deck_never_becomes_non_finite():
     m = master(max_lateral_speed_change=1e308)      # the bound switched off
     for _ in range(3):

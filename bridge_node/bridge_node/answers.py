@@ -30,7 +30,7 @@ event says why and what was received.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -54,12 +54,36 @@ class AnswerRules:
 
     bound: np.ndarray
     foreign: np.ndarray
+    any_foreign: bool = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, 'any_foreign', bool(np.any(self.foreign)))
 
     @classmethod
     def of(cls, masses, foreign, h: float, speed_change: float) -> AnswerRules:
         m = np.asarray(masses, dtype=float)
         with np.errstate(over='ignore'):              # a bound switched off is inf
             return cls(m * (G * h + speed_change), np.asarray(foreign, dtype=bool))
+
+    def admits_batch(self, slots: np.ndarray, continuous: np.ndarray, impulsive: np.ndarray,
+                     h: float) -> bool:
+        """True only if every answer of a host's batch is taken as it is (the common step).
+
+        Every slot a host walker's (none unknown, -1, or foreign), both force
+        parts finite and within the momentum bound: ``c + i`` is finite only
+        where both parts are, and its momentum is :meth:`broken`'s.  False
+        sends the caller to the answer-by-answer rules (an overflowing
+        ``c + i`` of finite parts is left to them).  One pass over the batch,
+        where the full rules take a dozen: this runs on the lockstep's
+        critical path every step.
+        """
+        if not len(slots) or slots.min() < 0 or (self.any_foreign
+                                                 and self.foreign[slots].any()):
+            return False
+        total = continuous + impulsive
+        with np.errstate(over='ignore', invalid='ignore'):
+            return bool(np.isfinite(total).all()
+                        and (np.abs(total) * h <= self.bound[slots]).all())
 
     def broken(self, slots: np.ndarray, continuous, impulsive, h: float) -> list[str | None]:
         """The answer rule each answer breaks (None: none), not counting the channel or step."""

@@ -200,9 +200,12 @@ class DeckMaster:
         """A host's batch of answers (roster ``slots``, -1 for unknown names): its events."""
         if t_ns != self.roster.step_ns:
             return self._ignore(answers.STALE, len(slots))
-        events = []
         continuous = np.asarray(continuous, dtype=float)
         impulsive = np.asarray(impulsive, dtype=float)
+        if self.rules.admits_batch(slots, continuous, impulsive, self.h):
+            self.roster.answer(slots, t_ns, continuous, impulsive)
+            return []
+        events = []
         keep = slots >= 0
         if not keep.all():
             events += self._ignore(answers.NOT_IN_ROSTER, int((~keep).sum()), host or None)
