@@ -6,6 +6,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
+from conftest import BIN
 
 from crowdbridge_bringup.recorder import BagWriter, RecorderError, bag_files
 from crowdbridge_protocol import topics
@@ -97,3 +98,16 @@ def test_a_node_whose_teardown_hangs_leaves_with_exit_code_0_and_says_so():
     quick = subprocess.run([sys.executable, '-c', code.replace('time.sleep(600)', 'pass')],
                            capture_output=True, text=True, timeout=120)
     assert quick.returncode == 0 and quick.stderr == ''     # an ended teardown: not a word
+
+
+@pytest.mark.parametrize('interval', ['-0.5', '2.0', 'nan'])
+def test_a_bad_take_interval_exits_2_with_one_message_and_writes_nothing(domain, tmp_path,
+                                                                           interval):
+    out = tmp_path / 'rec'
+    r = subprocess.run([str(BIN / 'crowd_recorder'), '--ros-args', '-p', f'output:={out}',
+                        '-p', f'take_interval:={interval}'],
+                       capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+    assert r.returncode == 2
+    assert [line for line in r.stderr.splitlines() if line.strip()] == [
+        f'crowd_recorder: error: take_interval must be 0-1 s, got {float(interval)!r}']
+    assert not out.exists()

@@ -21,6 +21,14 @@ recording does not depend on wall-clock scheduling.  Chunks are flushed to
 disk as they fill; on SIGINT or SIGTERM, or when the bridge announces the
 end of the run, the recorder drains what is still queued and finalises the
 file, so a run stopped half-way is still a valid recording.
+
+The recorder is not in the lockstep: it takes what has queued in bursts,
+every ``take_interval`` (wall-clock) seconds, rather than waking for every
+message.  On 2 cores a recorder woken by each deck state and each reply
+competed with the bridge and the host for the core just when they had work
+on the step's critical path (1000 walkers: ~130 us a step less of it, and
+~15 % less recorder CPU, with 5 ms bursts; bench/RESULTS.md).  The readers
+keep 5000 messages a topic, so a 5 ms burst never loses one.
 """
 
 from __future__ import annotations
@@ -281,8 +289,12 @@ class CrowdRecorder(Node):
         super().__init__(topics.RECORDER_NODE_NAME, **qos.LEAN_NODE)
         output = self.declare_parameter('output', '').value
         self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
+        # wall-clock seconds between bursts of taking what queued (0: wake for every message)
+        self.take_interval = float(self.declare_parameter('take_interval', 0.005).value)
         if not output:
             raise RecorderError('set the output directory: -p output:=DIR')
+        if not 0.0 <= self.take_interval <= 1.0:
+            raise RecorderError(f'take_interval must be 0-1 s, got {self.take_interval!r}')
         hosts = int(self.declare_parameter('expected_hosts', 0).value)
         # decimation: the foot forces of every k-th coupling step only (the rest is exact)
         self.record_every = int(self.declare_parameter('record_every', 1).value)
@@ -399,7 +411,10 @@ def main(argv=None):
         node.announce_ready()
         executor = SubscriptionSpinner(node.context, node.subs, node.subs)
         while not (stop.requested or node.finished):
-            executor.spin_once(timeout_sec=0.1)
+            if executor.spin_once(timeout_sec=0.1) and node.take_interval:
+                while executor.spin_once(timeout_sec=0.0):    # the burst: all that queued
+                    pass
+                time.sleep(node.take_interval)
         # Drain what is still queued: stop after `drain` seconds of waits that found no
         # message.  Quiet time is counted from empty waits only: a process descheduled
         # under load must still take what queued up meanwhile (counting wall-clock time
