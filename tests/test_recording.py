@@ -85,6 +85,23 @@ def test_a_scenario_sets_the_split_and_refuses_a_negative_one(tmp_path):
         s.with_overrides(max_bag_size=-5)
 
 
+def test_a_scenario_sets_the_recorders_take_interval_and_refuses_one_outside_0_1_s(tmp_path):
+    from crowdbridge_bringup import scenario
+    from crowdbridge_bringup.scenario import SCENARIOS
+    path = tmp_path / 's.yaml'
+    path.write_text((SCENARIOS / 'default.yaml').read_text().replace(
+        'coupling_step: 0.01', 'coupling_step: 0.01\n    record_take_interval: 0.02', 1))
+    s = scenario.load(path)
+    recorder = scenario.resolve(s, tmp_path / 'rec')['/crowd_recorder']['ros__parameters']
+    assert recorder['take_interval'] == 0.02
+    default = scenario.load(SCENARIOS / 'default.yaml')
+    assert scenario.resolve(default, tmp_path / 'rec')['/crowd_recorder'][
+        'ros__parameters']['take_interval'] == topics.RECORDER_TAKE_INTERVAL
+    for bad in (-0.001, 1.5, float('nan')):
+        with pytest.raises(scenario.ScenarioError, match='record_take_interval must be 0-1 s'):
+            s.with_overrides(record_take_interval=bad)
+
+
 def test_a_node_whose_teardown_hangs_leaves_with_exit_code_0_and_says_so():
     """The recorder's guard (``spinning.leave_within``): its bag closed, a teardown that
     hangs (here: a sleep) must not keep the process, nor fail it."""

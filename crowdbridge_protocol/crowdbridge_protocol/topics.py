@@ -28,6 +28,9 @@ def mode_joint(index: int) -> str:
 CROWD_NAMESPACE = 'crowd'
 BRIDGE_NODE_NAME = 'bridge'
 RECORDER_NODE_NAME = 'crowd_recorder'
+#: wall-clock seconds between the recorder's bursts of taking what queued (its
+#: ``take_interval``; 0: it wakes for every message): see crowdbridge_bringup.recorder
+RECORDER_TAKE_INTERVAL = 0.005
 
 # Depth that holds every message of many steps: N writers answering at the
 # same instant into one reader lose samples with a short history, even

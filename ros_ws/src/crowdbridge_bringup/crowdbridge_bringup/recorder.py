@@ -24,11 +24,12 @@ file, so a run stopped half-way is still a valid recording.
 
 The recorder is not in the lockstep: it takes what has queued in bursts,
 every ``take_interval`` (wall-clock) seconds, rather than waking for every
-message.  On 2 cores a recorder woken by each deck state and each reply
-competed with the bridge and the host for the core just when they had work
-on the step's critical path (1000 walkers: ~130 us a step less of it, and
-~15 % less recorder CPU, with 5 ms bursts; bench/RESULTS.md).  The readers
-keep 5000 messages a topic, so a 5 ms burst never loses one.
+message (``take_interval`` 0: as before).  On 2 cores a recorder woken by
+each deck state and each reply competed with the bridge and the host for a
+core just when they had work on the step's critical path: 1000 walkers ran
+at 4.78x real time recorded that way and 5.11x with 5 ms bursts (medians of
+6 rotated rounds, 6.07x unrecorded; ``bench/recorder_bursts.py``).  The
+readers keep 5000 messages a topic, so a burst of 5 ms never loses one.
 """
 
 from __future__ import annotations
@@ -290,7 +291,8 @@ class CrowdRecorder(Node):
         output = self.declare_parameter('output', '').value
         self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
         # wall-clock seconds between bursts of taking what queued (0: wake for every message)
-        self.take_interval = float(self.declare_parameter('take_interval', 0.005).value)
+        self.take_interval = float(self.declare_parameter('take_interval',
+                                                                topics.RECORDER_TAKE_INTERVAL).value)
         if not output:
             raise RecorderError('set the output directory: -p output:=DIR')
         if not 0.0 <= self.take_interval <= 1.0:

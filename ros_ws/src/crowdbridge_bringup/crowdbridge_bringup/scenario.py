@@ -68,7 +68,7 @@ class ScenarioError(ParameterError):
 #: /bridge keys a scenario sets (the rest of the bridge's table is written by ``run``)
 BRIDGE_KEYS = {k: spec.kind for k, spec in BRIDGE_PARAMETERS.items() if spec.scenario}
 RUN_KEYS = {'duration': float, 'seed': int, 'coupling_step': float, 'record_every': int,
-            'max_bag_size': int, 'max_bag_duration': float}
+            'record_take_interval': float, 'max_bag_size': int, 'max_bag_duration': float}
 CROWD_KEYS = {'model', 'pedestrians', 'per_process', 'arrival', 'walkers', 'foreign_walkers',
               'reoptimise', 'traffic'}
 #: keys of one entry of /bridge ``modes``
@@ -107,6 +107,8 @@ class Scenario:
     coupling_step: float = 0.01                      # s
     record_every: int = 1      # foot-force batches of every k-th step recorded (decimation)
     record_compression: str = 'zstd'   # chunk compression of the recording: zstd or none
+    # wall s between the recorder's bursts of taking what queued (0: at every message)
+    record_take_interval: float = topics.RECORDER_TAKE_INTERVAL
     max_bag_size: int = 0          # bytes: a recording's files split at this size (0: never)
     max_bag_duration: float = 0.0  # simulated s: ... or at this duration (0: never)
     model: str = 'oscillator'
@@ -447,6 +449,9 @@ def validate(s: Scenario) -> Scenario:
     if s.max_bag_size < 0 or not (s.max_bag_duration >= 0 and math.isfinite(s.max_bag_duration)):
         raise ScenarioError(f'max_bag_size (bytes) and max_bag_duration (s) must be >= 0 (0: one '
                             f'file), got {s.max_bag_size!r} and {s.max_bag_duration!r}')
+    if not 0.0 <= s.record_take_interval <= 1.0:
+        raise ScenarioError(f'record_take_interval must be 0-1 s (wall clock), got '
+                            f'{s.record_take_interval!r}')
     if s.record_every < 1:
         raise ScenarioError(f'record_every must be >= 1 (a step out of how many), got '
                             f'{s.record_every!r}')
@@ -774,6 +779,7 @@ def resolve(s: Scenario, record_dir: Path | None, bridge_only: bool = False) -> 
         params[f'/{topics.RECORDER_NODE_NAME}'] = {'ros__parameters': {
             'output': str(record_dir), 'compression': s.record_compression,
             'record_every': s.record_every, 'coupling_step': s.coupling_step,
+            'take_interval': float(s.record_take_interval),
             'max_bag_size': s.max_bag_size, 'max_bag_duration': float(s.max_bag_duration),
             'expected_hosts': sum(k.startswith('/crowd/host_') for k in params),
             'expected_foreign_walkers': len(
@@ -877,6 +883,7 @@ def _rerun(s: Scenario, record_dir: Path | None) -> dict:
             'output': str(record_dir),
             'compression': str(before.get('compression', 'zstd')),
             'record_every': int(before.get('record_every', 1)),
+            'take_interval': float(before.get('take_interval', topics.RECORDER_TAKE_INTERVAL)),
             'coupling_step': float(params['/bridge']['ros__parameters']['coupling_step']),
             'max_bag_size': int(before.get('max_bag_size', 0)),
             'max_bag_duration': float(before.get('max_bag_duration', 0.0)),
