@@ -30,6 +30,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import rounds
 from results import write_section
 
 from pedestrian_node.walker.balance import LAWS
@@ -61,18 +62,14 @@ def run(tree: Path, flags: list[str], seconds: float, pythonpath: str | None) ->
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--rounds', type=int, default=5)
-    ap.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per run')
+    rounds.add_arguments(ap)
     ap.add_argument('--laws', default='hof,deck', help="today's balance laws to run")
     args = ap.parse_args()
-    if args.rounds < 1:
-        ap.error(f'--rounds must be at least 1, got {args.rounds}')
+    rounds.check_arguments(ap, args)
     laws = args.laws.split(',')
     unknown = [law for law in laws if law not in LAWS]
     if unknown:
         ap.error(f'unknown balance law(s) {", ".join(unknown)}; known: {", ".join(LAWS)}')
-    if not args.seconds > 0:
-        ap.error(f'--seconds must be > 0, got {args.seconds:g}')
     with tempfile.TemporaryDirectory() as tmp:
         tree = Path(tmp) / 'reference'
         made = subprocess.run(['git', '-C', str(ROOT), 'worktree', 'add', '--detach', str(tree),
@@ -90,19 +87,12 @@ def main():
     return 0
 
 
-def measure(tree: Path, laws: list[str], rounds: int, seconds: float) -> dict:
+def measure(tree: Path, laws: list[str], count: int, seconds: float) -> dict:
     reference_path = os.pathsep.join(str(tree / p) for p in PACKAGES)
     runs = [('reference', lambda: run(tree, [], seconds, reference_path))]
     runs += [(law, lambda law=law: run(ROOT, ['--balance', law, '--treadmill', '0,1'],
                                        seconds, None)) for law in laws]
-    factors = {name: [] for name, _ in runs}
-    for k in range(rounds):
-        order = runs[k % len(runs):] + runs[:k % len(runs)]
-        for name, go in order:
-            factors[name].append(go())
-        print(f'round {k + 1}/{rounds}: ' + ', '.join(f'{name} {factors[name][-1]:.2f}x'
-                                                     for name, _ in runs), flush=True)
-    return factors
+    return rounds.run_rounds(runs, count)
 
 
 def report(factors: dict, laws: list[str], rounds: int, seconds: float) -> None:

@@ -23,6 +23,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+import rounds
 from results import write_section
 
 from crowdbridge_bringup import scenario
@@ -56,24 +57,15 @@ def run(take_interval: float | None, law: str, seconds: float) -> float:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--rounds', type=int, default=5)
-    ap.add_argument('--seconds', type=float, default=20.0, help='simulated seconds per run')
+    rounds.add_arguments(ap)
     ap.add_argument('--balance', default='hof', help='the balance law of every walker')
     args = ap.parse_args()
-    if args.rounds < 1:
-        ap.error(f'--rounds must be at least 1, got {args.rounds}')
-    if not args.seconds > 0:
-        ap.error(f'--seconds must be > 0, got {args.seconds:g}')
+    rounds.check_arguments(ap, args)
     if args.balance not in LAWS:
         ap.error(f'unknown balance law {args.balance!r}; known: {", ".join(LAWS)}')
-    factors = {name: [] for name, _ in WAYS}
-    for k in range(args.rounds):
-        order = WAYS[k % len(WAYS):] + WAYS[:k % len(WAYS)]
-        for name, interval in order:
-            factors[name].append(run(interval, args.balance, args.seconds))
-        print(f'round {k + 1}/{args.rounds}: ' + ', '.join(
-            f'{name} {factors[name][-1]:.2f}x' for name, _ in WAYS), flush=True)
-    report(factors, args)
+    ways = [(name, lambda interval=interval: run(interval, args.balance, args.seconds))
+            for name, interval in WAYS]
+    report(rounds.run_rounds(ways, args.rounds), args)
     return 0
 
 
