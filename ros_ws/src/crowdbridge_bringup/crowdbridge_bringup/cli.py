@@ -39,12 +39,12 @@ BAD_INPUT = (ParameterError, ReportError, GaitError, GaitFileError)
 SCENARIOS = scenario_mod.SCENARIOS
 
 
-def _positive_int(text):
+def _whole_number(text):
+    """An integer argument; its range is the scenario's to check (one message, exit 2)."""
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f'not a whole number: {text!r}') from None
-    return value
 
 
 def _float(text):
@@ -83,11 +83,11 @@ def _names(text):
 def _add_run_options(p, sweep=False):
     p.add_argument('--scenario', type=Path, help='ROS 2 parameter YAML (see scenarios/)')
     if not sweep:
-        p.add_argument('--pedestrians', type=_positive_int, help='crowd size N (walker nodes)')
-    p.add_argument('--per-process', type=_positive_int,
+        p.add_argument('--pedestrians', type=_whole_number, help='crowd size N (walker nodes)')
+    p.add_argument('--per-process', type=_whole_number,
                    help='walker nodes per host process K (default from the scenario: 1000)')
     p.add_argument('--duration', type=_float, help='simulated seconds')
-    p.add_argument('--seed', type=_positive_int, help='random seed of the crowd')
+    p.add_argument('--seed', type=_whole_number, help='random seed of the crowd')
     p.add_argument('--model', help='walker model: oscillator (Strogatz), pendulum '
                                    "(Macdonald's balancing walker) or biped (energy-optimal "
                                    'inverted-pendulum walkers)')
@@ -110,19 +110,19 @@ def _add_run_options(p, sweep=False):
     p.add_argument('--damping-scale', type=_float, help='multiplies the deck\'s damping')
     p.add_argument('--stiffness-scale', type=_float, help='multiplies the deck\'s stiffness')
     if not sweep:
-        p.add_argument('--remote-hosts', type=_positive_int, default=0, metavar='K',
+        p.add_argument('--remote-hosts', type=_whole_number, default=0, metavar='K',
                        help='run the last K host processes on other machines: crowdbridge '
                             'prints the command for each and waits for them (needs '
                             '--discovery-range subnet)')
         p.add_argument('--live', type=_port, nargs='?', const=8765, metavar='PORT',
                        help='serve the run to the Foxglove app while it runs (WebSocket on '
                             'localhost, default port 8765)')
-    p.add_argument('--record-every', type=_positive_int, metavar='K',
+    p.add_argument('--record-every', type=_whole_number, metavar='K',
                    help='record the foot-force batches of every K-th step only (long runs; '
                         'the deck, strides and events stay complete)')
     p.add_argument('--compression', choices=['zstd', 'none'],
                    help='chunk compression of the recording (default zstd)')
-    p.add_argument('--max-bag-size', type=_positive_int, metavar='BYTES',
+    p.add_argument('--max-bag-size', type=_whole_number, metavar='BYTES',
                    help='split the recording into files of this size (<dir>_0.mcap, '
                         '<dir>_1.mcap, ...; as ros2 bag record)')
     p.add_argument('--max-bag-duration', type=_float, metavar='S',
@@ -133,7 +133,7 @@ def _add_run_options(p, sweep=False):
     p.add_argument('--treadmill', type=_treadmill, metavar='A_M,F_HZ',
                    help='the deck follows A sin(2 pi F t) exactly (amplitude m, frequency '
                         'Hz), a shaking treadmill; 0,1 holds it still')
-    p.add_argument('--domain-id', type=_positive_int,
+    p.add_argument('--domain-id', type=_whole_number,
                    help='ROS_DOMAIN_ID of the run (default: the environment\'s, else 0)')
     p.add_argument('--discovery-range', choices=['localhost', 'subnet'], default=None,
                    help='DDS discovery: localhost (default) or the subnet, for walkers on '
@@ -187,7 +187,7 @@ def build_parser():
     ks = sub.add_parser('keystore', help="a run's certificate authority and one certificate "
                         'per process, for run --secure')
     ks.add_argument('directory', type=Path, help='where the keystore goes (a new directory)')
-    ks.add_argument('--hosts', type=_positive_int, default=8,
+    ks.add_argument('--hosts', type=_whole_number, default=8,
                     help='certificates for host_000 ... (default 8)')
     ks.add_argument('--foreign-walkers', type=_names, metavar='NAME[,NAME...]', default=[],
                     help='a certificate for each walker of your own')
@@ -198,7 +198,7 @@ def build_parser():
     chk.add_argument('bridge', type=Path, help='a scenario with /bridge length, width and modes')
     chk.add_argument('--classes', help='traffic classes to run, comma-separated (default: '
                                        "the guide's five, TC1-TC5)")
-    chk.add_argument('--seeds', type=_positive_int, default=3,
+    chk.add_argument('--seeds', type=_whole_number, default=3,
                      help='crowds drawn per class (seeds 1..K, default 3)')
     chk.add_argument('--duration', type=_float, default=120.0,
                      help='simulated seconds of each crowd (default 120)')
@@ -206,7 +206,7 @@ def build_parser():
                                               'plot per mode (default check_<bridge>)')
     chk.add_argument('--json', action='store_true', help='print the report as one JSON object')
     optimize_cli.add_parsers(sub, _float)
-    characterise_cli.add_parser(sub, _positive_int, _float)
+    characterise_cli.add_parser(sub, _whole_number, _float)
     return parser
 
 
