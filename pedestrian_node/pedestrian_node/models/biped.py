@@ -417,9 +417,11 @@ class BipedCrowd(CrowdModel):
         # the deck's phase for the stride statistics: one on the point deck, one per walker
         # (the motion under its feet) on a span
         _, psi = amplitude_and_phase(deck.position, deck.velocity, self.deck_natural_frequency)
+        acceleration = deck.acceleration / G                 # a number, or one per walker
         result = self.crowd.advance(np.asarray(active, dtype=bool), h / self.time_unit,
                                     deck.position / self.leg, deck.velocity / self.speed_unit,
-                                    np.broadcast_to(deck.acceleration / G, (self.count,)).copy(),
+                                    np.full(self.count, acceleration) if np.ndim(acceleration)
+                                    == 0 else np.array(acceleration, dtype=float),
                                     psi if np.ndim(psi) else float(psi))
         to_newton = self.mass * self.speed_unit / h       # momentum per walker unit -> N
         self.last = result

@@ -194,9 +194,8 @@ class WalkerCrowd:
             self.fixed_point[i, :k] = c.fixed_point
         idx = np.atleast_1d(idx)
         self.plans[idx] = self.planned[idx] & ~self.moving_deck[idx]
-        for g, law in {(self.gait_index[i], self.law_index[i]) for i in idx[self.plans[idx]]}:
-            group = idx[self.plans[idx] & (self.gait_index[idx] == g)
-                        & (self.law_index[idx] == law)]
+        for g, law, m in self._groups(idx, self.plans[idx]):
+            group = idx[m]
             self.plan_target[:, group] = push_off.law_fixed_point(
                 self.controllers[g].gait, self.laws[law], self.margin[group])
 
@@ -474,11 +473,21 @@ class WalkerCrowd:
     def _plan_push(self, ev, x, push):
         """``push`` of the walkers ``ev`` who plan theirs: set to the plan (:mod:`.push_off`)."""
         plans = self.plans[ev]
-        for g, law in {(self.gait_index[i], self.law_index[i]) for i in ev[plans]}:
-            m = plans & (self.gait_index[ev] == g) & (self.law_index[ev] == law)
+        for g, law, m in self._groups(ev, plans):
             push[m] = push_off.planned_push(self.controllers[g].gait, self.laws[law],
                                             x[m, :4].T, self.margin[ev[m]],
                                             self.plan_target[:, ev[m]], push[m])
+
+    def _groups(self, idx, mask):
+        """``(gait, law, m)`` for each gait and law among walkers ``idx[mask]``: ``m`` theirs."""
+        gait, law = self.gait_index[idx], self.law_index[idx]
+        g, j = gait[mask], law[mask]
+        if not g.size:
+            return []
+        if (g == g[0]).all() and (j == j[0]).all():       # one gait and law: a crowd's usual
+            return [(g[0], j[0], mask)]
+        return [(a, b, mask & (gait == a) & (law == b))
+                for a, b in sorted(set(zip(g.tolist(), j.tolist(), strict=True)))]
 
     def _place_by_law(self, ev, se, zf):
         """``zf`` of walkers ``ev`` whose balance law places the foot: set by that law."""
@@ -555,6 +564,7 @@ class WalkerCrowd:
                  self.swing[i]]
         width = np.abs(self.foot[1, i] - self.swing_from[1, i])
         cot = sum(terms) / length
+        phase = np.full(i.size, deck_phase) if np.ndim(deck_phase) == 0 else deck_phase[i]
         return np.column_stack([stride_time, length, width, cot, *(v / length for v in terms),
-                                np.broadcast_to(deck_phase, (self.n,))[i]])
+                                phase])
 
