@@ -298,12 +298,12 @@ class WalkerCrowd:
         fell = []
 
         # 1. the deck received; the stance leg re-imposed against it
-        s[ZP, live] = zp[live]
-        s[ZPD, live] = zpd[live]
-        vz0 = s[VZ].copy()
         idx = np.flatnonzero(live)
         if idx.size == n:
             idx = slice(None)                   # everyone: views, not copies
+        s[ZP, idx] = zp[idx]
+        s[ZPD, idx] = zpd[idx]
+        vz0 = s[VZ].copy()
         e, ldot, r_len = stance.unit_leg(s[:, idx], self.foot[:, idx])
         self._book(idx, self.pending_impulse[idx], self.pending_ldot[idx], ldot)
         self.pending_impulse[idx] = 0.0
@@ -357,8 +357,9 @@ class WalkerCrowd:
         continuous = -np.where(live, (s[VZ] - vz0) - impulse_z, 0.0)
         impulsive = -np.where(live, impulse_z, 0.0)
         gone = self.fallen & live
-        continuous[gone] = 0.0
-        impulsive[gone] = 0.0
+        if gone.any():
+            continuous[gone] = 0.0
+            impulsive[gone] = 0.0
         phase = np.mod((self.tau + np.where(self.sigma == self.first_side, 0.0,
                                             self.step_time)) / (2 * self.step_time), 1.0)
         strides = Strides(np.array(strides_w, dtype=int),
@@ -383,7 +384,9 @@ class WalkerCrowd:
         for _ in range(SUBSTEPS):
             s = stance.step(s, foot, acc, sub)
         frozen = self.fallen[idx] | (dt[idx] == 0.0)
-        self.s[:, idx] = np.where(frozen, self.s[:, idx], s)   # in place: callers hold self.s
+        if frozen.any():                       # (the usual step has none: no 10-row where)
+            s = np.where(frozen, self.s[:, idx], s)
+        self.s[:, idx] = s                     # in place: callers hold self.s
 
     def _transition(self, ev, impulse_z, strides_w, strides_v, deck_phase):
         """Controller, push-off, foot placement, heel-strike for walkers ``ev``."""
@@ -398,13 +401,14 @@ class WalkerCrowd:
             self._adopt(switching)
         sig = self.sigma[ev]
         foot = self.foot[:, ev]
+        before = s[:, ev]                       # their state just before push-off
         # the controller: mirrored state just before push-off
-        rx = s[X, ev] - foot[0]
-        rz = sig * (s[Z, ev] - foot[1] - s[ZP, ev])
-        vx = s[VX, ev]
-        vz = sig * (s[VZ, ev] - s[ZPD, ev])
+        rx = before[X] - foot[0]
+        rz = sig * (before[Z] - foot[1] - before[ZP])
+        vx = before[VX]
+        vz = sig * (before[VZ] - before[ZPD])
         deck = np.where(self.moving_deck[ev], 1.0, 0.0)
-        x = np.array([rx, rz, vx, vz, deck * sig * s[ZP, ev], deck * sig * s[ZPD, ev]]).T
+        x = np.array([rx, rz, vx, vz, deck * sig * before[ZP], deck * sig * before[ZPD]]).T
         du = -np.einsum('nij,nj->ni', self.gains[ev], x - self.fixed_point[ev])
         push = np.maximum(self.push_off[ev] + du[:, 0], 0.0)
         if self.plans[ev].any():
@@ -412,7 +416,7 @@ class WalkerCrowd:
         bound = self.envelope.foot_correction[ev]
         lateral = self.next_foot[1, ev] + np.clip(du[:, 1], -bound, bound)
         # push-off along the old leg (on the walkers of the transition only)
-        se, w, e_z = stance.push_off(s[:, ev], foot, push)
+        se, w, e_z = stance.push_off(before, foot, push)
         impulse_z[ev] += push * e_z
         # the deck yields to the push too (velocity -mu I e_z), which the walker sees only
         # at the next deck state, with its foot gone: that share of the work is booked
@@ -445,8 +449,9 @@ class WalkerCrowd:
         falls = [(i, 'foot_placement') for i in ev[~ok]]
         falls += [(i, 'leg_pull') for i in ev[ok & pull]]
         self.fallen[ev[~ok | pull]] = True
+        up = ~self.fallen[ev]                  # still walking, after this transition
         # a stride ends at every heel-strike onto the walker's first side
-        done = ev[(self.sigma[ev] == self.first_side[ev]) & ~self.fallen[ev]]
+        done = ev[(-sig == self.first_side[ev]) & up]
         t_now = self.clock[done] + self.step_time[done] - self.tau[done]
         closed = self.stride_open[done]
         if closed.any():
@@ -462,7 +467,7 @@ class WalkerCrowd:
             self.step_time[cut] = [self.controllers[g].gait.step_time   # the gait's again
                                    for g in self.gait_index[cut]]
             self.stepped_early[cut] = False
-        timed = ev[self.owns_step_time[ev] & ~self.fallen[ev]]
+        timed = ev[self.owns_step_time[ev] & up]
         if timed.size:                        # the step now starting, timed by its law
             self._time_by_law(timed)
         if len(retimed):                      # the step now starting, of a capturing walker
