@@ -62,7 +62,8 @@ def _translated():
     heel = biped.heel_strike_impulse(s, foot, UNMOVED)
     struck, _ = biped.impulse(s, foot, UNMOVED, ca.fmax(heel, 0.0))
 
-    # a few dozen instructions: numpy's call costs less than a compiled one's (~15 us)
+    # a few dozen instructions, run on the whole crowd: there numpy's translation is as fast
+    # as a compiled call or faster (1000 columns: unit_leg 48 us and 49, leg 12 and 22)
     def few(name, inputs, outputs):
         return numpy_function(_kept(ca.Function(name, inputs, outputs)))
 

@@ -46,7 +46,7 @@ def _floats(text):
     return values
 
 
-def add_parser(sub, positive_int, number) -> None:
+def add_parser(sub, whole_number, number) -> None:
     p = sub.add_parser('characterise',
                        help="walkers on a sine deck: each walker's equivalent damping and "
                             'added mass (N s/m, kg), and the critical crowd they predict')
@@ -61,10 +61,10 @@ def add_parser(sub, positive_int, number) -> None:
                    help='deck amplitudes, m, > 0')
     p.add_argument('--scenario', type=Path,
                    help='the bodies and deck (default: the biped crowd on the Millennium deck)')
-    p.add_argument('--walkers', type=positive_int, default=10,
+    p.add_argument('--walkers', type=whole_number, default=10,
                    help='how many of the scenario\'s walkers (bodies) to characterise '
                         '(default 10)')
-    p.add_argument('--phases', type=positive_int, default=4,
+    p.add_argument('--phases', type=whole_number, default=4,
                    help='starting phases each body walks from, averaged (default 4): a walker '
                         'whose stride is at the deck frequency keeps its phase to the deck')
     p.add_argument('--duration', type=number, default=60.0,
@@ -76,7 +76,7 @@ def add_parser(sub, positive_int, number) -> None:
     p.add_argument('--onset', action='store_true',
                    help='also co-simulate the onset on the scenario\'s deck: the smallest crowd '
                         'whose 10 mm push grows over the first minute, by bisection (5 %%)')
-    p.add_argument('--jobs', type=positive_int, default=1, metavar='J',
+    p.add_argument('--jobs', type=whole_number, default=1, metavar='J',
                    help='grid points walked at once, in J processes (default 1; the same '
                         'numbers whatever J)')
     p.add_argument('--out', type=Path, help='output directory (default runs/characterise)')

@@ -291,8 +291,8 @@ class CrowdRecorder(Node):
         output = self.declare_parameter('output', '').value
         self.drain_seconds = float(self.declare_parameter('drain_seconds', 0.5).value)
         # wall-clock seconds between bursts of taking what queued (0: wake for every message)
-        self.take_interval = float(self.declare_parameter('take_interval',
-                                                                topics.RECORDER_TAKE_INTERVAL).value)
+        self.take_interval = float(self.declare_parameter(
+            'take_interval', topics.RECORDER_TAKE_INTERVAL).value)
         if not output:
             raise RecorderError('set the output directory: -p output:=DIR')
         if not 0.0 <= self.take_interval <= 1.0:
